@@ -1,0 +1,123 @@
+//! The native `umr` binary: parses arguments and runs the `umr_app` commands. With no
+//! subcommand it summarises the bundled sample demonstration.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand, ValueEnum};
+use umr_app::commands::{self, ConvertOptions};
+use umr_app::sample::sample_path;
+use umr_core::episode::Compression;
+use umr_core::geometry::horizon::DEFAULT_HORIZON;
+
+/// UMR Studio: inspect demonstrations through World Flow and Ego Trajectory.
+#[derive(Debug, Parser)]
+#[command(name = "umr", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum CompressionArg {
+    Stored,
+    Deflate,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Frames, points, duration, gripper events, EE path length, bounding box and layers.
+    Info {
+        /// Episode NPZ (default: the bundled sample).
+        file: Option<PathBuf>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The UMR chunk at one frame: Ego Trajectory, World Flow, actions and the conjugation residual.
+    Flow {
+        /// Episode NPZ.
+        file: PathBuf,
+        /// Frame t (0-based).
+        #[arg(long)]
+        frame: usize,
+        /// Horizon H (≥ 1).
+        #[arg(long, default_value_t = DEFAULT_HORIZON)]
+        horizon: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Validate and rewrite an episode (atomic; never over the input).
+    Convert {
+        /// Input episode NPZ.
+        input: PathBuf,
+        /// Output NPZ.
+        output: PathBuf,
+        /// Zip compression of the output.
+        #[arg(long, value_enum, default_value = "deflate")]
+        compression: CompressionArg,
+        /// Keep at most this many points per frame (one seeded subset for all frames).
+        #[arg(long)]
+        max_points: Option<usize>,
+        /// Seed of the point subset.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Import the (T, N) and (T,) numeric arrays of this NPZ as layers.
+        #[arg(long)]
+        layers_from: Option<PathBuf>,
+        /// Replace an existing output file.
+        #[arg(long)]
+        force: bool,
+    },
+}
+
+fn run(cli: Cli) -> Result<String> {
+    Ok(match cli.command {
+        None => commands::info(&sample_path(), false)?,
+        Some(Command::Info { file, json }) => {
+            commands::info(&file.unwrap_or_else(sample_path), json)?
+        }
+        Some(Command::Flow {
+            file,
+            frame,
+            horizon,
+            json,
+        }) => commands::flow::render(&commands::flow_report(&file, frame, horizon)?, json)?,
+        Some(Command::Convert {
+            input,
+            output,
+            compression,
+            max_points,
+            seed,
+            layers_from,
+            force,
+        }) => {
+            let options = ConvertOptions {
+                compression: match compression {
+                    CompressionArg::Stored => Compression::Stored,
+                    CompressionArg::Deflate => Compression::Deflated,
+                },
+                max_points,
+                seed,
+                layers_from,
+                force,
+            };
+            commands::convert(&input, &output, &options)?
+        }
+    })
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(text) => {
+            println!("{}", text.trim_end());
+            ExitCode::SUCCESS
+        }
+        Err(error) => {
+            eprintln!("umr: error: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
