@@ -2,6 +2,9 @@
 //! lives, synthetic episodes, and hand-made NPY/NPZ files for the format variants that
 //! `umr_core` itself never writes (big-endian, Fortran order, float16, `(T, 7)` poses, ...).
 
+// Test support: a failed helper is a failed test, so panicking with a message is the intent.
+#![allow(clippy::missing_panics_doc, clippy::expect_used)]
+
 use std::io::{Cursor, Write};
 use std::path::PathBuf;
 
@@ -13,14 +16,20 @@ use umr_core::episode::{Episode, EpisodeParts};
 pub fn shared_dir() -> PathBuf {
     match std::env::var_os("UMR_SHARED_DIR") {
         Some(dir) => PathBuf::from(dir),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join("..").join("shared"),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join("..")
+            .join("shared"),
     }
 }
 
 /// A shared robosuite episode (`lift_s0_e0{index}.npz`), failing loudly when it is missing.
 #[must_use]
 pub fn shared_episode_path(index: usize) -> PathBuf {
-    let path = shared_dir().join("data").join("robosuite_lift").join(format!("lift_s0_e0{index}.npz"));
+    let path = shared_dir()
+        .join("data")
+        .join("robosuite_lift")
+        .join(format!("lift_s0_e0{index}.npz"));
     assert!(
         path.is_file(),
         "shared demonstration {} not found: set UMR_SHARED_DIR to the shared material",
@@ -38,7 +47,10 @@ pub fn shared_truth_path(index: usize) -> PathBuf {
 /// The bundled sample demonstration.
 #[must_use]
 pub fn sample_path() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join("assets").join("sample_lift.npz")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("assets")
+        .join("sample_lift.npz")
 }
 
 /// A smooth synthetic trajectory: the end-effector moves and turns a little every frame.
@@ -65,7 +77,11 @@ pub fn synthetic_parts(frames: usize, points: usize) -> EpisodeParts {
     for t in 0..frames {
         for i in 0..points {
             let a = (t * 31 + i * 17) as f32;
-            xyz.push([(a * 0.013).sin() * 0.4, (a * 0.007).cos() * 0.3, 0.75 + (i as f32) * 1e-3]);
+            xyz.push([
+                (a * 0.013).sin() * 0.4,
+                (a * 0.007).cos() * 0.3,
+                0.75 + (i as f32) * 1e-3,
+            ]);
             rgb.push([(i % 256) as u8, (t % 256) as u8, 128]);
         }
     }
@@ -75,11 +91,19 @@ pub fn synthetic_parts(frames: usize, points: usize) -> EpisodeParts {
         colors: Some(rgb),
         ee_pose: poses.iter().map(Isometry3::to_homogeneous).collect(),
         gripper: (0..frames)
-            .map(|t| if 3 * t >= frames && 3 * t < 2 * frames { 1.0 } else { 0.0 })
+            .map(|t| {
+                if 3 * t >= frames && 3 * t < 2 * frames {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
             .collect(),
         timestamps_s: Some((0..frames).map(|t| 0.1 * t as f64).collect()),
         instruction: Some("pick up the cube".into()),
-        camera_intrinsics: Some(nalgebra::Matrix3::new(100.0, 0.0, 80.0, 0.0, 100.0, 80.0, 0.0, 0.0, 1.0)),
+        camera_intrinsics: Some(nalgebra::Matrix3::new(
+            100.0, 0.0, 80.0, 0.0, 100.0, 80.0, 0.0, 0.0, 1.0,
+        )),
         camera_extrinsics: Some(Matrix4::identity()),
         ..EpisodeParts::default()
     }
@@ -97,10 +121,18 @@ pub fn npy_bytes(descr: &str, fortran_order: bool, shape: &[usize], data: &[u8])
     let shape_text = match shape.len() {
         0 => "()".to_string(),
         1 => format!("({},)", shape[0]),
-        _ => format!("({})", shape.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ")),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     };
     let order = if fortran_order { "True" } else { "False" };
-    let mut header = format!("{{'descr': '{descr}', 'fortran_order': {order}, 'shape': {shape_text}, }}");
+    let mut header =
+        format!("{{'descr': '{descr}', 'fortran_order': {order}, 'shape': {shape_text}, }}");
     while (10 + header.len() + 1) % 64 != 0 {
         header.push(' ');
     }
@@ -117,7 +149,13 @@ pub fn npy_bytes(descr: &str, fortran_order: bool, shape: &[usize], data: &[u8])
 pub fn f64_bytes(values: &[f64], big_endian: bool) -> Vec<u8> {
     values
         .iter()
-        .flat_map(|v| if big_endian { v.to_be_bytes() } else { v.to_le_bytes() })
+        .flat_map(|v| {
+            if big_endian {
+                v.to_be_bytes()
+            } else {
+                v.to_le_bytes()
+            }
+        })
         .collect()
 }
 
@@ -126,18 +164,31 @@ pub fn f64_bytes(values: &[f64], big_endian: bool) -> Vec<u8> {
 pub fn f32_bytes(values: &[f32], big_endian: bool) -> Vec<u8> {
     values
         .iter()
-        .flat_map(|v| if big_endian { v.to_be_bytes() } else { v.to_le_bytes() })
+        .flat_map(|v| {
+            if big_endian {
+                v.to_be_bytes()
+            } else {
+                v.to_le_bytes()
+            }
+        })
         .collect()
 }
 
 /// A zip of `(name, bytes)` entries, stored or Deflate-compressed.
 #[must_use]
 pub fn zip_bytes(entries: &[(String, Vec<u8>)], deflate: bool) -> Vec<u8> {
-    let method = if deflate { zip::CompressionMethod::Deflated } else { zip::CompressionMethod::Stored };
+    let method = if deflate {
+        zip::CompressionMethod::Deflated
+    } else {
+        zip::CompressionMethod::Stored
+    };
     let mut zip = zip::ZipWriter::new(Cursor::new(Vec::new()));
     for (name, data) in entries {
-        zip.start_file(name.as_str(), zip::write::SimpleFileOptions::default().compression_method(method))
-            .expect("start entry");
+        zip.start_file(
+            name.as_str(),
+            zip::write::SimpleFileOptions::default().compression_method(method),
+        )
+        .expect("start entry");
         zip.write_all(data).expect("write entry");
     }
     zip.finish().expect("finish zip").into_inner()
@@ -158,7 +209,9 @@ pub fn c_to_fortran(data: &[u8], shape: &[usize], item: usize) -> Vec<u8> {
         f_strides[d] = f_strides[d - 1] * shape[d - 1];
     }
     for c in 0..count {
-        let f: usize = (0..rank).map(|d| (c / c_strides[d]) % shape[d] * f_strides[d]).sum();
+        let f: usize = (0..rank)
+            .map(|d| (c / c_strides[d]) % shape[d] * f_strides[d])
+            .sum();
         out[f * item..(f + 1) * item].copy_from_slice(&data[c * item..(c + 1) * item]);
     }
     out

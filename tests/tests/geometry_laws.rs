@@ -2,6 +2,16 @@
 //! 10-D action, Ego Trajectory ↔ World Flow conjugation (eq. 5), `Φ_C` (eq. 9), the bridges
 //! (eq. 11) and point-cloud re-expression. Random cases from proptest plus hand-picked edges.
 
+// Test code: a panic is a test failure, exact float comparisons are deliberate, and one
+// table-like test lists every bad input.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::float_cmp,
+    clippy::too_many_lines,
+    clippy::cast_possible_wrap
+)]
+
 use std::f64::consts::PI;
 
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3, Vector6};
@@ -9,13 +19,15 @@ use proptest::prelude::*;
 use umr_core::GeometryError;
 use umr_core::geometry::action10::Action;
 use umr_core::geometry::conjugation::{
-    bridge_from_ego, bridge_from_world, ego_from_world_motion, phi, phi_inverse, world_from_ego_motion,
+    bridge_from_ego, bridge_from_world, ego_from_world_motion, phi, phi_inverse,
+    world_from_ego_motion,
 };
 use umr_core::geometry::ego_trajectory::{absolute_from_ego, ego_trajectory};
 use umr_core::geometry::point_frames::{points_in_ee, points_in_world};
 use umr_core::geometry::rot6d;
 use umr_core::geometry::se3::{
-    Pose, exp, interpolate, log, quaternion_angle_rad, rotation_distance_rad, translation_distance_m,
+    Pose, exp, interpolate, log, quaternion_angle_rad, rotation_distance_rad,
+    translation_distance_m,
 };
 use umr_core::geometry::world_flow::world_flow;
 use umr_core::geometry::{UmrChunk, horizon::DEFAULT_HORIZON};
@@ -35,8 +47,12 @@ fn rotation_vector() -> impl Strategy<Value = Vector3<f64>> {
 }
 
 fn pose() -> impl Strategy<Value = Pose> {
-    (rotation_vector(), -2.0..2.0f64, -2.0..2.0f64, -2.0..2.0f64)
-        .prop_map(|(w, x, y, z)| Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::from_scaled_axis(w)))
+    (rotation_vector(), -2.0..2.0f64, -2.0..2.0f64, -2.0..2.0f64).prop_map(|(w, x, y, z)| {
+        Isometry3::from_parts(
+            Translation3::new(x, y, z),
+            UnitQuaternion::from_scaled_axis(w),
+        )
+    })
 }
 
 fn twist() -> impl Strategy<Value = Vector6<f64>> {
@@ -50,10 +66,25 @@ fn trajectory() -> impl Strategy<Value = Vec<Pose>> {
 
 /// Hand-picked rotations: identity, tiny, moderate, and within 1e-6 rad of π.
 fn edge_rotation_vectors() -> Vec<Vector3<f64>> {
-    let axes = [Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(1.0, -2.0, 0.5).normalize()];
+    let axes = [
+        Vector3::x(),
+        Vector3::y(),
+        Vector3::z(),
+        Vector3::new(1.0, -2.0, 0.5).normalize(),
+    ];
     let mut out = vec![Vector3::zeros()];
     for axis in axes {
-        for angle in [1e-12, 1e-9, 1e-6, 1e-4, 0.5, 2.0, PI - 1e-3, PI - 1e-6, PI - 1e-7] {
+        for angle in [
+            1e-12,
+            1e-9,
+            1e-6,
+            1e-4,
+            0.5,
+            2.0,
+            PI - 1e-3,
+            PI - 1e-6,
+            PI - 1e-7,
+        ] {
             out.push(axis * angle);
         }
     }
@@ -207,9 +238,15 @@ fn exp_log_edge_cases() {
         for rho in [Vector3::zeros(), Vector3::new(0.3, -0.1, 2.0)] {
             let xi = Vector6::new(rho.x, rho.y, rho.z, w.x, w.y, w.z);
             let back = log(&exp(&xi));
-            assert!((back - xi).norm() < 1e-9 * (1.0 + xi.norm()), "log(exp({xi:?})) = {back:?}");
+            assert!(
+                (back - xi).norm() < 1e-9 * (1.0 + xi.norm()),
+                "log(exp({xi:?})) = {back:?}"
+            );
             let p = exp(&xi);
-            assert!(pose_error(&exp(&log(&p)), &p) < 1e-12, "exp(log) failed at {xi:?}");
+            assert!(
+                pose_error(&exp(&log(&p)), &p) < 1e-12,
+                "exp(log) failed at {xi:?}"
+            );
         }
     }
 }
@@ -221,7 +258,10 @@ fn rotation_distance_is_accurate_near_zero_and_pi() {
         let b = a * Isometry3::rotation(Vector3::new(0.0, 1.0, 1.0).normalize() * angle);
         let d = rotation_distance_rad(&a, &b);
         // Relative accuracy near 0, absolute near π.
-        assert!((d - angle).abs() <= 1e-9 * angle + 1e-12, "angle {angle}: got {d}");
+        assert!(
+            (d - angle).abs() <= 1e-9 * angle + 1e-12,
+            "angle {angle}: got {d}"
+        );
     }
     // The naive acos((tr R − 1)/2) loses all digits at 1e-9 rad; this does not.
     let q = UnitQuaternion::from_scaled_axis(Vector3::new(1e-9, 0.0, 0.0));
@@ -234,7 +274,10 @@ fn rot6d_edge_cases() {
     let r = Rotation3::from_axis_angle(&Vector3::z_axis(), PI / 2.0);
     let e = rot6d::encode(&r);
     let expected = [0.0, 1.0, 0.0, -1.0, 0.0, 0.0];
-    assert!(e.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-15), "{e:?}");
+    assert!(
+        e.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-15),
+        "{e:?}"
+    );
     // Identity, tiny and near-π rotations survive.
     for w in edge_rotation_vectors() {
         let r = Rotation3::from_scaled_axis(w);
@@ -255,7 +298,13 @@ fn rot6d_edge_cases() {
         [f64::NAN, 0.0, 0.0, 0.0, 1.0, 0.0],
     ];
     for pair in degenerate {
-        assert!(matches!(rot6d::decode(&pair), Err(GeometryError::DegenerateRot6d { .. })), "{pair:?}");
+        assert!(
+            matches!(
+                rot6d::decode(&pair),
+                Err(GeometryError::DegenerateRot6d { .. })
+            ),
+            "{pair:?}"
+        );
     }
     // Just outside the 1e-6 rad band decodes.
     assert!(rot6d::decode(&[1.0, 0.0, 0.0, 1.0, 2e-6, 0.0]).is_ok());
@@ -263,15 +312,29 @@ fn rot6d_edge_cases() {
 
 #[test]
 fn past_the_end_repeats_the_last_pose_and_bad_arguments_are_errors() {
-    let poses: Vec<Pose> = (0..4).map(|i| Isometry3::translation(f64::from(i), 0.0, 0.0)).collect();
+    let poses: Vec<Pose> = (0..4)
+        .map(|i| Isometry3::translation(f64::from(i), 0.0, 0.0))
+        .collect();
     let ego = ego_trajectory(&poses, 2, 5).unwrap();
     let xs: Vec<f64> = ego.iter().map(|p| p.translation.x).collect();
     assert_eq!(xs, vec![1.0, 1.0, 1.0, 1.0, 1.0]);
     let flow = world_flow(&poses, 3, 2).unwrap();
-    assert!(flow.iter().all(|p| pose_error(p, &Pose::identity()) < 1e-15));
-    assert_eq!(ego_trajectory(&poses, 4, 1), Err(GeometryError::FrameOutOfRange { frame: 4, frames: 4 }));
+    assert!(
+        flow.iter()
+            .all(|p| pose_error(p, &Pose::identity()) < 1e-15)
+    );
+    assert_eq!(
+        ego_trajectory(&poses, 4, 1),
+        Err(GeometryError::FrameOutOfRange {
+            frame: 4,
+            frames: 4
+        })
+    );
     assert_eq!(world_flow(&poses, 0, 0), Err(GeometryError::ZeroHorizon));
-    assert_eq!(ego_trajectory(&[], 0, 1), Err(GeometryError::EmptyTrajectory));
+    assert_eq!(
+        ego_trajectory(&[], 0, 1),
+        Err(GeometryError::EmptyTrajectory)
+    );
     assert_eq!(DEFAULT_HORIZON, 32);
     assert!(UmrChunk::new(&poses, &[0.0; 3], 0, 2).is_err());
 }
@@ -282,15 +345,28 @@ fn action_vector_layout_and_errors() {
         Translation3::new(0.1, 0.2, 0.3),
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), PI / 2.0),
     );
-    let v = Action { pose: p, gripper: 0.7 }.to_vector();
+    let v = Action {
+        pose: p,
+        gripper: 0.7,
+    }
+    .to_vector();
     let expected = [0.1, 0.2, 0.3, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.7];
-    assert!(v.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-15), "{v:?}");
+    assert!(
+        v.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-15),
+        "{v:?}"
+    );
     let mut bad = v;
     bad[3..9].copy_from_slice(&[0.0; 6]);
     assert!(Action::from_vector(&bad).is_err());
     bad = v;
     bad[0] = f64::INFINITY;
-    assert_eq!(Action::from_vector(&bad), Err(GeometryError::NonFiniteAction { index: 0, value: f64::INFINITY }));
+    assert_eq!(
+        Action::from_vector(&bad),
+        Err(GeometryError::NonFiniteAction {
+            index: 0,
+            value: f64::INFINITY
+        })
+    );
 }
 
 #[test]

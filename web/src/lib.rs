@@ -8,5 +8,6 @@ use wasm_bindgen::prelude::wasm_bindgen;
 #[wasm_bindgen]
 pub fn episode_summary_json(name: &str, bytes: &[u8]) -> Result<String, String> {
     let episode = umr_core::episode::read_npz_bytes(name, bytes).map_err(|e| e.to_string())?;
-    serde_json::to_string(&umr_core::episode::EpisodeSummary::of(&episode)).map_err(|e| e.to_string())
+    serde_json::to_string(&umr_core::episode::EpisodeSummary::of(&episode))
+        .map_err(|e| e.to_string())
 }

@@ -235,13 +235,19 @@ impl NpyArray {
 
 const MAGIC: &[u8] = b"\x93NUMPY";
 
-/// Parsed header fields.
-struct Header {
-    little_endian: bool,
-    kind: char,
-    size: usize,
-    fortran_order: bool,
-    shape: Vec<usize>,
+/// The fields of an NPY header.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NpyHeader {
+    /// `false` for big-endian (`>`) data.
+    pub little_endian: bool,
+    /// The dtype kind: `b`, `i`, `u`, `f`, `U` or `S`.
+    pub kind: char,
+    /// Item size in bytes (in characters for `U`).
+    pub size: usize,
+    /// Whether the data is in Fortran (column-major) order.
+    pub fortran_order: bool,
+    /// The shape.
+    pub shape: Vec<usize>,
 }
 
 fn quoted_value_after<'a>(header: &'a str, key: &str) -> Result<&'a str, String> {
@@ -258,7 +264,7 @@ fn quoted_value_after<'a>(header: &'a str, key: &str) -> Result<&'a str, String>
     Ok(rest)
 }
 
-fn parse_header(text: &str) -> Result<Header, String> {
+fn parse_header(text: &str) -> Result<NpyHeader, String> {
     // descr
     let rest = quoted_value_after(text, "descr")?;
     let quote = rest
@@ -311,7 +317,7 @@ fn parse_header(text: &str) -> Result<Header, String> {
                 .map_err(|_| format!("malformed NPY shape `({inner})`"))?,
         );
     }
-    Ok(Header {
+    Ok(NpyHeader {
         little_endian: order != '>',
         kind,
         size,
@@ -371,8 +377,9 @@ fn fortran_to_c<T: Copy>(values: Vec<T>, shape: &[usize], group: usize) -> Vec<T
     out
 }
 
-/// Parse one `.npy` file from bytes.
-pub fn parse_npy(bytes: &[u8]) -> Result<NpyArray, String> {
+/// Split an `.npy` file into its header and its data, checking that the data has exactly the
+/// size the header declares (so nothing is allocated from an untrusted size).
+pub fn split_npy(bytes: &[u8]) -> Result<(NpyHeader, &[u8]), String> {
     if bytes.len() < 10 || &bytes[..6] != MAGIC {
         return Err("not an NPY array (bad magic)".into());
     }
@@ -418,6 +425,12 @@ pub fn parse_npy(bytes: &[u8]) -> Result<NpyArray, String> {
             data.len()
         ));
     }
+    Ok((header, data))
+}
+
+/// Parse one `.npy` file from bytes.
+pub fn parse_npy(bytes: &[u8]) -> Result<NpyArray, String> {
+    let (header, data) = split_npy(bytes)?;
     let le = header.little_endian;
     let shape = header.shape.clone();
     let f = header.fortran_order;

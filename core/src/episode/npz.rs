@@ -6,16 +6,18 @@
 //! Writing goes to a temporary file beside the target that is renamed over it, so a crash never
 //! leaves a half-written episode, and [`check_not_source`] refuses to overwrite the input.
 
-use std::io::{Cursor, Read, Write};
+use std::borrow::Cow;
+use std::io::{Cursor, Write};
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use flate2::{Decompress, FlushDecompress, Status};
 use nalgebra::{Isometry3, Matrix3, Matrix4, Quaternion, Translation3, UnitQuaternion, Vector3};
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, ZipArchive, ZipWriter};
 
 use super::model::{Episode, EpisodeParts, FloatPrecision, Layer, RESERVED_KEYS};
-use super::npy::{ArrayData, NpyArray, parse_npy, write_npy};
+use super::npy::{ArrayData, NpyArray, f16_to_f32, parse_npy, split_npy, write_npy};
 use crate::error::{EpisodeError, EpisodeErrorKind};
 
 /// How far a `(T, 7)` pose quaternion's norm may be from 1.
@@ -38,14 +40,51 @@ fn bad(key: &str, message: impl Into<String>) -> EpisodeErrorKind {
     }
 }
 
+/// One archive entry: its key (`.npy` stripped) and its raw `.npy` bytes.
+pub type NpzEntry<'a> = (String, Cow<'a, [u8]>);
+
+/// Deflate never expands data by more than about 1032:1; a larger declared size is a lie.
+const MAX_DEFLATE_RATIO: usize = 1032;
+
+/// Inflate a raw Deflate stream whose uncompressed size is declared as `size`, in one call.
+fn inflate(raw: &[u8], size: usize, name: &str) -> Result<Vec<u8>, EpisodeErrorKind> {
+    if size
+        > raw
+            .len()
+            .saturating_mul(MAX_DEFLATE_RATIO)
+            .saturating_add(1024)
+    {
+        return Err(EpisodeErrorKind::Archive(format!(
+            "entry `{name}` declares {size} bytes from {} compressed bytes, which Deflate cannot produce",
+            raw.len()
+        )));
+    }
+    let mut out = Vec::with_capacity(size);
+    let mut decoder = Decompress::new(false);
+    let status = decoder
+        .decompress_vec(raw, &mut out, FlushDecompress::Finish)
+        .map_err(|e| {
+            EpisodeErrorKind::Archive(format!("entry `{name}`: corrupt Deflate data: {e}"))
+        })?;
+    if status != Status::StreamEnd || out.len() != size {
+        return Err(EpisodeErrorKind::Archive(format!(
+            "entry `{name}`: Deflate data does not match its declared size of {size} bytes"
+        )));
+    }
+    Ok(out)
+}
+
 /// Every entry of an NPZ archive: `(key, raw .npy bytes)`, in archive order, `.npy` stripped.
-pub fn read_npz_entries(bytes: &[u8]) -> Result<Vec<(String, Vec<u8>)>, EpisodeErrorKind> {
-    let mut archive = ZipArchive::new(Cursor::new(bytes))
-        .map_err(|e| EpisodeErrorKind::Archive(e.to_string()))?;
+///
+/// Entries are sliced straight out of `bytes` (no copy for stored entries) and inflated in one
+/// call into a buffer of their declared size; the CRC-32 of every entry is checked.
+pub fn read_npz_entries(bytes: &[u8]) -> Result<Vec<NpzEntry<'_>>, EpisodeErrorKind> {
+    let archive_error = |e: zip::result::ZipError| EpisodeErrorKind::Archive(e.to_string());
+    let mut archive = ZipArchive::new(Cursor::new(bytes)).map_err(archive_error)?;
     let mut entries = Vec::with_capacity(archive.len());
     for i in 0..archive.len() {
-        let mut file = archive
-            .by_index(i)
+        let file = archive
+            .by_index_raw(i)
             .map_err(|e| EpisodeErrorKind::Archive(format!("entry {i}: {e}")))?;
         if file.is_dir() {
             continue;
@@ -54,13 +93,44 @@ pub fn read_npz_entries(bytes: &[u8]) -> Result<Vec<(String, Vec<u8>)>, EpisodeE
             .name()
             .map_err(|e| EpisodeErrorKind::Archive(format!("entry {i}: {e}")))?
             .into_owned();
+        if file.encrypted() {
+            return Err(EpisodeErrorKind::Archive(format!(
+                "entry `{name}` is encrypted"
+            )));
+        }
+        let method = file.compression();
+        let crc = file.crc32();
+        let to_usize = |v: u64| usize::try_from(v).unwrap_or(usize::MAX);
+        let (start, compressed, size) = (
+            file.data_start().map_or(usize::MAX, to_usize),
+            to_usize(file.compressed_size()),
+            to_usize(file.size()),
+        );
+        drop(file);
+        let raw = start
+            .checked_add(compressed)
+            .and_then(|end| bytes.get(start..end))
+            .ok_or_else(|| EpisodeErrorKind::Archive(format!("entry `{name}` is truncated")))?;
+        let data: Cow<'_, [u8]> = match method {
+            CompressionMethod::Stored if compressed == size => Cow::Borrowed(raw),
+            CompressionMethod::Stored => {
+                return Err(EpisodeErrorKind::Archive(format!(
+                    "stored entry `{name}` declares {size} bytes but holds {compressed}"
+                )));
+            }
+            CompressionMethod::Deflated => Cow::Owned(inflate(raw, size, &name)?),
+            other => {
+                return Err(EpisodeErrorKind::Archive(format!(
+                    "entry `{name}` uses unsupported compression {other:?} (use np.savez or np.savez_compressed)"
+                )));
+            }
+        };
+        if crc32fast::hash(&data) != crc {
+            return Err(EpisodeErrorKind::Archive(format!(
+                "entry `{name}` is corrupted (CRC-32 mismatch)"
+            )));
+        }
         let key = name.strip_suffix(".npy").unwrap_or(&name).to_string();
-        // The declared size only sizes the buffer (capped), it is not trusted.
-        let declared = usize::try_from(file.size()).unwrap_or(usize::MAX);
-        let mut data =
-            Vec::with_capacity(declared.min(bytes.len().saturating_mul(64)).min(1 << 30));
-        file.read_to_end(&mut data)
-            .map_err(|e| EpisodeErrorKind::Archive(format!("entry `{name}`: {e}")))?;
         entries.push((key, data));
     }
     Ok(entries)
@@ -122,14 +192,28 @@ fn frame_of_non_finite(
     }
 }
 
-fn decode_points(array: &NpyArray) -> Result<(usize, usize, Vec<[f32; 3]>), EpisodeErrorKind> {
-    if array.shape.len() != 3 || array.shape[2] != 3 {
+/// Decode `points`; little-endian C-order float32 (what numpy writes) goes straight from the
+/// bytes into `[f32; 3]` without an intermediate array. Finiteness is checked by the model.
+fn decode_points(raw: &[u8]) -> Result<(usize, usize, Vec<[f32; 3]>), EpisodeErrorKind> {
+    let (header, data) = split_npy(raw).map_err(|m| bad("points", m))?;
+    if header.shape.len() != 3 || header.shape[2] != 3 {
         return Err(bad(
             "points",
-            format!("expected shape (T, N, 3), found {:?}", array.shape),
+            format!("expected shape (T, N, 3), found {:?}", header.shape),
         ));
     }
-    let (t, n) = (array.shape[0], array.shape[1]);
+    let (t, n) = (header.shape[0], header.shape[1]);
+    if header.kind == 'f' && header.size == 4 && header.little_endian && !header.fortran_order {
+        let points = data
+            .chunks_exact(12)
+            .map(|c| {
+                let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
+                [f(0), f(4), f(8)]
+            })
+            .collect();
+        return Ok((t, n, points));
+    }
+    let array = parse_npy(raw).map_err(|m| bad("points", m))?;
     let points: Vec<[f32; 3]> = match &array.data {
         ArrayData::F32(v) => v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
         ArrayData::F64(v) => v
@@ -138,13 +222,7 @@ fn decode_points(array: &NpyArray) -> Result<(usize, usize, Vec<[f32; 3]>), Epis
             .collect(),
         ArrayData::F16(v) => v
             .chunks_exact(3)
-            .map(|c| {
-                [
-                    super::npy::f16_to_f32(c[0]),
-                    super::npy::f16_to_f32(c[1]),
-                    super::npy::f16_to_f32(c[2]),
-                ]
-            })
+            .map(|c| [f16_to_f32(c[0]), f16_to_f32(c[1]), f16_to_f32(c[2])])
             .collect(),
         other => {
             return Err(bad(
@@ -156,46 +234,45 @@ fn decode_points(array: &NpyArray) -> Result<(usize, usize, Vec<[f32; 3]>), Epis
             ));
         }
     };
-    if let Some((i, value)) = array.data.first_non_finite() {
-        return Err(EpisodeErrorKind::NonFinite {
-            key: "points".into(),
-            frame: i / (3 * n).max(1),
-            value,
-        });
-    }
-    if let Some(i) = points.iter().position(|p| p.iter().any(|v| !v.is_finite())) {
-        // float64 values beyond the f32 range.
-        return Err(EpisodeErrorKind::NonFinite {
-            key: "points".into(),
-            frame: i / n.max(1),
-            value: f64::INFINITY,
-        });
-    }
     Ok((t, n, points))
 }
 
-fn decode_colors(array: &NpyArray, t: usize, n: usize) -> Result<Vec<[u8; 3]>, EpisodeErrorKind> {
-    let ArrayData::U8(v) = &array.data else {
+fn decode_colors(raw: &[u8], t: usize, n: usize) -> Result<Vec<[u8; 3]>, EpisodeErrorKind> {
+    let (header, data) = split_npy(raw).map_err(|m| bad("colors", m))?;
+    if header.kind != 'u' || header.size != 1 {
         return Err(bad(
             "colors",
-            format!("expected uint8, found {}", array.data.descr()),
-        ));
-    };
-    if array.shape.len() != 3 || array.shape[2] != 3 {
-        return Err(bad(
-            "colors",
-            format!("expected shape ({t}, {n}, 3), found {:?}", array.shape),
+            format!("expected uint8, found {}{}", header.kind, header.size),
         ));
     }
-    if array.shape[0] != t {
+    if header.shape.len() != 3 || header.shape[2] != 3 {
+        return Err(bad(
+            "colors",
+            format!("expected shape ({t}, {n}, 3), found {:?}", header.shape),
+        ));
+    }
+    if header.shape[0] != t {
         return Err(EpisodeErrorKind::FrameCountMismatch {
             key: "colors".into(),
-            found: array.shape[0],
+            found: header.shape[0],
             expected: t,
         });
     }
-    expect_shape("colors", array, &[t, n, 3], &format!("({t}, {n}, 3)"))?;
-    Ok(v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+    if header.shape[1] != n {
+        return Err(bad(
+            "colors",
+            format!("expected shape ({t}, {n}, 3), found {:?}", header.shape),
+        ));
+    }
+    let colors = if header.fortran_order {
+        match parse_npy(raw).map_err(|m| bad("colors", m))?.data {
+            ArrayData::U8(v) => v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+            _ => return Err(bad("colors", "expected uint8")),
+        }
+    } else {
+        data.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+    };
+    Ok(colors)
 }
 
 fn decode_ee_pose(array: &NpyArray, t: usize) -> Result<Vec<Matrix4<f64>>, EpisodeErrorKind> {
@@ -300,7 +377,7 @@ pub fn read_npz_file(path: &Path) -> Result<Episode, EpisodeError> {
     read_npz_bytes(&name, &bytes)
 }
 
-fn take(entries: &mut Vec<(String, Vec<u8>)>, key: &str) -> Option<Vec<u8>> {
+fn take<'a>(entries: &mut Vec<NpzEntry<'a>>, key: &str) -> Option<Cow<'a, [u8]>> {
     let i = entries.iter().position(|(k, _)| k == key)?;
     Some(entries.remove(i).1)
 }
@@ -311,13 +388,11 @@ fn parse_key(key: &str, raw: &[u8]) -> Result<NpyArray, EpisodeErrorKind> {
 
 fn decode_episode(bytes: &[u8]) -> Result<Episode, EpisodeErrorKind> {
     let mut entries = read_npz_entries(bytes)?;
-    let required = |entries: &mut Vec<(String, Vec<u8>)>, key: &'static str| {
-        take(entries, key).ok_or(EpisodeErrorKind::MissingKey(key))
-    };
-    let points_raw = required(&mut entries, "points")?;
-    let ee_raw = required(&mut entries, "ee_pose")?;
-    let gripper_raw = required(&mut entries, "gripper")?;
-    let (t, n, points) = decode_points(&parse_key("points", &points_raw)?)?;
+    let points_raw = take(&mut entries, "points").ok_or(EpisodeErrorKind::MissingKey("points"))?;
+    let ee_raw = take(&mut entries, "ee_pose").ok_or(EpisodeErrorKind::MissingKey("ee_pose"))?;
+    let gripper_raw =
+        take(&mut entries, "gripper").ok_or(EpisodeErrorKind::MissingKey("gripper"))?;
+    let (t, n, points) = decode_points(&points_raw)?;
     drop(points_raw);
     if t == 0 {
         return Err(EpisodeErrorKind::Empty("the episode has no frames (T = 0)"));
@@ -336,7 +411,7 @@ fn decode_episode(bytes: &[u8]) -> Result<Episode, EpisodeErrorKind> {
     };
     let gripper = decode_series("gripper", &gripper_array, t)?;
     let colors = take(&mut entries, "colors")
-        .map(|raw| decode_colors(&parse_key("colors", &raw)?, t, n))
+        .map(|raw| decode_colors(&raw, t, n))
         .transpose()?;
     let timestamps_s = take(&mut entries, "timestamps")
         .map(|raw| decode_series("timestamps", &parse_key("timestamps", &raw)?, t))
@@ -391,7 +466,7 @@ fn decode_episode(bytes: &[u8]) -> Result<Episode, EpisodeErrorKind> {
             {
                 layers.push(Layer { name: key, array });
             }
-            _ => extras.push((key, raw)),
+            _ => extras.push((key, raw.into_owned())),
         }
     }
     Episode::new(EpisodeParts {
@@ -540,11 +615,12 @@ pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<(), EpisodeError> 
         TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
     ));
     let result = (|| {
-        let mut file =
-            std::fs::File::create(&temp).map_err(io("cannot create a temporary file"))?;
-        file.write_all(bytes).map_err(io("cannot write"))?;
-        file.sync_all().map_err(io("cannot sync"))?;
-        drop(file);
+        {
+            let mut file =
+                std::fs::File::create(&temp).map_err(io("cannot create a temporary file"))?;
+            file.write_all(bytes).map_err(io("cannot write"))?;
+            file.sync_all().map_err(io("cannot sync"))?;
+        }
         std::fs::rename(&temp, path).map_err(io("cannot rename the temporary file into place"))
     })();
     if result.is_err() {

@@ -1,0 +1,220 @@
+//! The `umr` binary end to end: JSON output of `info` and `flow`, exit codes and one-line
+//! errors on bad input, and `convert` (round trip, atomic, never over its input).
+
+// Test code: a panic is a test failure, exact float comparisons are deliberate, and one
+// table-like test lists every bad input.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::float_cmp,
+    clippy::too_many_lines,
+    clippy::cast_possible_wrap
+)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn umr(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_umr"))
+        .args(args)
+        .output()
+        .expect("run umr")
+}
+
+fn sample() -> PathBuf {
+    umr_app::sample::sample_path()
+}
+
+fn json_of(output: &Output) -> Value {
+    assert!(
+        output.status.success(),
+        "umr failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).expect("stdout is JSON")
+}
+
+fn assert_one_line_error(output: &Output, needle: &str) {
+    assert!(!output.status.success(), "expected failure");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(
+        stderr.trim_end().lines().count(),
+        1,
+        "not one line: {stderr}"
+    );
+    assert!(
+        stderr.contains(needle),
+        "`{stderr}` does not mention `{needle}`"
+    );
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("umr_cli_{name}_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn info_json_describes_the_bundled_sample() {
+    let sample = sample();
+    let info = json_of(&umr(&["info", sample.to_str().unwrap(), "--json"]));
+    assert_eq!(info["frames"], 222);
+    assert_eq!(info["points_per_frame"], 4096);
+    assert!((info["duration_s"].as_f64().unwrap() - 11.05).abs() < 1e-9);
+    assert_eq!(
+        info["gripper_events"],
+        serde_json::json!([{"frame": 70, "kind": "close"}, {"frame": 185, "kind": "open"}])
+    );
+    let path = info["ee_path_length_m"].as_f64().unwrap();
+    assert!(path > 0.5 && path < 2.0, "{path}");
+    for axis in 0..3 {
+        assert!(
+            info["bbox_min"][axis].as_f64().unwrap() < info["bbox_max"][axis].as_f64().unwrap()
+        );
+    }
+    assert_eq!(info["layers"], serde_json::json!(["labels"]));
+    // Without a subcommand, `umr` summarises the same sample.
+    let plain = umr(&[]);
+    assert!(plain.status.success());
+    assert!(String::from_utf8_lossy(&plain.stdout).contains("points per frame  4096"));
+}
+
+#[test]
+fn flow_json_has_every_key_and_consistent_values() {
+    let sample = sample();
+    let h = 8usize;
+    let report = json_of(&umr(&[
+        "flow",
+        sample.to_str().unwrap(),
+        "--frame",
+        "215",
+        "--horizon",
+        "8",
+        "--json",
+    ]));
+    assert_eq!(report["frame"], 215);
+    assert_eq!(report["horizon"], 8);
+    let c = &report["world_from_ee"];
+    assert_eq!(c.as_array().unwrap().len(), 4);
+    assert_eq!(c[3], serde_json::json!([0.0, 0.0, 0.0, 1.0]));
+    for key in ["ego_trajectory", "world_flow"] {
+        let list = report[key].as_array().unwrap();
+        assert_eq!(list.len(), h, "{key}");
+        assert!(
+            list.iter()
+                .all(|m| m.as_array().unwrap().len() == 4 && m[0].as_array().unwrap().len() == 4)
+        );
+    }
+    for key in ["ego_actions", "world_actions"] {
+        let list = report[key].as_array().unwrap();
+        assert_eq!(list.len(), h, "{key}");
+        assert!(list.iter().all(|a| a.as_array().unwrap().len() == 10));
+    }
+    // Frames past 221 repeat the last pose: the last actions are equal.
+    assert_eq!(report["world_actions"][6], report["world_actions"][7]);
+    // The world action translation is W T_{E,t+k}, i.e. flow · C applied to the origin.
+    let flow0 = &report["world_flow"][0];
+    let ct: Vec<f64> = (0..3).map(|r| c[r][3].as_f64().unwrap()).collect();
+    for r in 0..3 {
+        let moved: f64 = (0..3)
+            .map(|j| flow0[r][j].as_f64().unwrap() * ct[j])
+            .sum::<f64>()
+            + flow0[r][3].as_f64().unwrap();
+        assert!((moved - report["world_actions"][0][r].as_f64().unwrap()).abs() < 1e-9);
+    }
+    let residual = &report["conjugation_residual"];
+    assert!(residual["translation_m"].as_f64().unwrap() < 1e-9);
+    assert!(residual["rotation_rad"].as_f64().unwrap() < 1e-9);
+}
+
+#[test]
+fn bad_input_exits_non_zero_with_one_line() {
+    let sample = sample();
+    let s = sample.to_str().unwrap();
+    assert_one_line_error(
+        &umr(&["flow", s, "--frame", "222", "--json"]),
+        "frame 222 is out of range",
+    );
+    assert_one_line_error(
+        &umr(&["flow", s, "--frame", "3", "--horizon", "0"]),
+        "horizon",
+    );
+    assert_one_line_error(&umr(&["info", "/nonexistent/x.npz"]), "/nonexistent/x.npz");
+    let dir = temp_dir("bad");
+    let junk = dir.join("junk.npz");
+    std::fs::write(&junk, b"not a zip at all").unwrap();
+    assert_one_line_error(
+        &umr(&["info", junk.to_str().unwrap(), "--json"]),
+        "junk.npz",
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn read(path: &Path) -> umr_core::episode::Episode {
+    umr_core::episode::read_npz_file(path).unwrap()
+}
+
+#[test]
+fn convert_round_trips_and_protects_its_input() {
+    let dir = temp_dir("convert");
+    let sample = sample();
+    let stored = dir.join("stored.npz");
+    let back = dir.join("back.npz");
+    let out = umr(&[
+        "convert",
+        sample.to_str().unwrap(),
+        stored.to_str().unwrap(),
+        "--compression",
+        "stored",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        umr(&["convert", stored.to_str().unwrap(), back.to_str().unwrap()])
+            .status
+            .success()
+    );
+    assert!(std::fs::metadata(&stored).unwrap().len() > std::fs::metadata(&back).unwrap().len());
+    assert_eq!(read(&back), read(&sample));
+    // Never over the input, and not over an existing file without --force.
+    let before = std::fs::read(&stored).unwrap();
+    assert_one_line_error(
+        &umr(&[
+            "convert",
+            stored.to_str().unwrap(),
+            stored.to_str().unwrap(),
+            "--force",
+        ]),
+        "refusing to overwrite",
+    );
+    assert_eq!(std::fs::read(&stored).unwrap(), before);
+    assert_one_line_error(
+        &umr(&["convert", sample.to_str().unwrap(), back.to_str().unwrap()]),
+        "--force",
+    );
+    // Subsampling keeps the same seeded subset in every frame, with layers reduced alike.
+    let small = dir.join("small.npz");
+    assert!(
+        umr(&[
+            "convert",
+            sample.to_str().unwrap(),
+            small.to_str().unwrap(),
+            "--max-points",
+            "100",
+            "--seed",
+            "3"
+        ])
+        .status
+        .success()
+    );
+    let small_episode = read(&small);
+    assert_eq!(small_episode.points_per_frame(), 100);
+    let labels = small_episode.layer("labels").unwrap();
+    assert_eq!(labels.array.shape, vec![222, 100]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Every test and check of UMR Studio, exactly as CI runs it (.ci/run calls this).
+# Installs its own prerequisites on a fresh Debian machine with rustup.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+step() { printf '\n==> %s\n' "$*"; }
+
+step "prerequisites"
+if command -v rustup >/dev/null 2>&1; then
+    rustup component add rustfmt clippy >/dev/null
+    rustup target add wasm32-unknown-unknown >/dev/null
+fi
+
+# The shared demonstrations: $UMR_SHARED_DIR, else <workspace>/../shared.
+if [ -z "${UMR_SHARED_DIR:-}" ] && [ ! -d ../shared/data ]; then
+    for candidate in /work/shared; do
+        if [ -d "$candidate/data" ]; then export UMR_SHARED_DIR="$candidate"; fi
+    done
+fi
+echo "shared data: ${UMR_SHARED_DIR:-$(cd .. && pwd)/shared}"
+
+step "cargo fmt --check"
+cargo fmt --all -- --check
+
+step "clippy (native, all targets, -D warnings)"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+
+step "clippy (wasm32: umr_core, umr_web)"
+cargo clippy -p umr_core -p umr_web --target wasm32-unknown-unknown --locked -- -D warnings
+
+step "wasm32 check of umr_core"
+cargo check -p umr_core --target wasm32-unknown-unknown --locked
+
+step "tests (unit, integration, doc)"
+cargo test --workspace --locked
+
+step "all checks passed"
