@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Episode reading: umr_core (criterion) and numpy's np.load of every array, same file, one run.
+# Episode reading, side by side in one run: umr_core (criterion) and numpy's np.load of every
+# array of the same file, for the shared compressed episode and a stored (np.savez) copy of it.
 # Usage: bench/read_vs_numpy.sh   (UMR_SHARED_DIR defaults to <workspace>/../shared)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,8 +12,13 @@ if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
     "$venv/bin/pip" install --quiet numpy
 fi
-echo "== umr_core (criterion) =="
-UMR_SHARED_DIR="$shared" cargo bench -p umr_core --bench episode_read -- --noplot 2>&1 \
-    | grep -E "^episode_read/|time:|thrpt:"
+mkdir -p target/bench
+stored="$(pwd)/target/bench/lift_s0_e00.stored.npz"
+cargo run --release --quiet --bin umr -- convert "$file" "$stored" --compression stored --force >/dev/null
+echo "== umr_core (criterion, median in the middle of each bracket) =="
+UMR_SHARED_DIR="$shared" UMR_BENCH_STORED="$stored" \
+    cargo bench -p umr_core --bench episode_read -- --noplot --discard-baseline 2>&1 \
+    | awk '/^episode_read\//{name=$1} /^ +time:/ && name {print name, $0; name=""}'
 echo "== numpy =="
 "$venv/bin/python" bench/numpy_load.py "$file" 20
+"$venv/bin/python" bench/numpy_load.py "$stored" 20

@@ -1,6 +1,6 @@
 //! Reading a shared 222×8192 robosuite episode: from a path (file read + inflate + decode +
 //! validation) and from bytes already in memory. `bench/read_vs_numpy.sh` runs this next to
-//! numpy's `np.load` of every array of the same file.
+//! numpy's `np.load` of every array of the same file (and of a stored copy, `UMR_BENCH_STORED`).
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -55,6 +55,16 @@ fn bench_read(c: &mut Criterion) {
     group.bench_function("read_npz_bytes", |b| {
         b.iter(|| read_npz_bytes("lift_s0_e00.npz", black_box(&bytes)));
     });
+    // The same episode written stored (np.savez), when the bench script made one.
+    if let Some(stored) = std::env::var_os("UMR_BENCH_STORED").map(PathBuf::from) {
+        if let Err(error) = read_npz_file(&stored) {
+            eprintln!("episode_read: {error}");
+            return;
+        }
+        group.bench_function("read_npz_file_stored", |b| {
+            b.iter(|| read_npz_file(black_box(&stored)));
+        });
+    }
     group.finish();
 }
 
