@@ -379,6 +379,30 @@ fn labels_and_other_arrays_are_kept_as_layers_and_written_back() {
     )
     .unwrap();
     assert_eq!(back, episode);
+    // A known layer with the wrong frame count is an error, not an extra entry.
+    assert_error(
+        Entries::valid()
+            .set(
+                "foreground",
+                npy_bytes(
+                    "<f4",
+                    false,
+                    &[T - 1, N],
+                    &f32_bytes(&[0.5; (T - 1) * N], false),
+                ),
+            )
+            .read(),
+        &["foreground", "3 frames"],
+    );
+    assert_error(
+        Entries::valid()
+            .set(
+                "cue_contact",
+                npy_bytes("<f8", false, &[T, 2], &f64_bytes(&[0.0; T * 2], false)),
+            )
+            .read(),
+        &["cue_contact", "shape"],
+    );
     // Labels that are floats, or of the wrong shape, are errors.
     assert_error(
         Entries::valid()

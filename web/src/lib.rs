@@ -11,3 +11,21 @@ pub fn episode_summary_json(name: &str, bytes: &[u8]) -> Result<String, String> 
     serde_json::to_string(&umr_core::episode::EpisodeSummary::of(&episode))
         .map_err(|e| e.to_string())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::episode_summary_json;
+
+    #[test]
+    fn summarises_the_bundled_sample_and_reports_bad_bytes() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/sample_lift.npz");
+        let bytes = std::fs::read(path).unwrap();
+        let json: serde_json::Value =
+            serde_json::from_str(&episode_summary_json("sample_lift.npz", &bytes).unwrap())
+                .unwrap();
+        assert_eq!(json["frames"], 222);
+        assert_eq!(json["points_per_frame"], 4096);
+        let error = episode_summary_json("broken.npz", &bytes[..1000]).unwrap_err();
+        assert!(error.starts_with("broken.npz: "), "{error}");
+    }
+}

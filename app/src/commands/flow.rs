@@ -65,7 +65,12 @@ pub fn flow_report(path: &Path, frame: usize, horizon: usize) -> Result<FlowRepo
             error,
         },
     )?;
-    Ok(FlowReport::of(&chunk))
+    let mut report = FlowReport::of(&chunk);
+    // Print C exactly as stored in the file, not as recomposed from its quaternion.
+    if let Some(m) = episode.ee_pose_matrices().get(frame) {
+        report.world_from_ee = std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]));
+    }
+    Ok(report)
 }
 
 /// The report as pretty JSON or a short text.

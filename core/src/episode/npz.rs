@@ -386,6 +386,12 @@ fn parse_key(key: &str, raw: &[u8]) -> Result<NpyArray, EpisodeErrorKind> {
     parse_npy(raw).map_err(|m| bad(key, m))
 }
 
+/// `labels`, `foreground` and `cue_*`: layers by definition, so a wrong shape is an error rather
+/// than an opaque extra entry.
+fn is_known_layer(key: &str) -> bool {
+    key == "labels" || key == "foreground" || key.starts_with("cue_")
+}
+
 fn decode_episode(bytes: &[u8]) -> Result<Episode, EpisodeErrorKind> {
     let mut entries = read_npz_entries(bytes)?;
     let points_raw = take(&mut entries, "points").ok_or(EpisodeErrorKind::MissingKey("points"))?;
@@ -446,7 +452,8 @@ fn decode_episode(bytes: &[u8]) -> Result<Episode, EpisodeErrorKind> {
     let mut layers = Vec::new();
     let mut extras = Vec::new();
     for (key, raw) in entries {
-        if key == "labels" {
+        if is_known_layer(&key) {
+            // Keys the pipeline defines as layers must have a layer's shape.
             let array = parse_key(&key, &raw)?;
             if array.shape.first().is_some_and(|&f| f != t) {
                 return Err(EpisodeErrorKind::FrameCountMismatch {
@@ -609,9 +616,13 @@ pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<(), EpisodeError> 
     let file_name = path
         .file_name()
         .map_or_else(|| "episode".into(), |f| f.to_string_lossy().into_owned());
+    // No process ids in the browser (where files are not written anyway).
+    #[cfg(target_arch = "wasm32")]
+    let pid = 0;
+    #[cfg(not(target_arch = "wasm32"))]
+    let pid = std::process::id();
     let temp = dir.join(format!(
-        ".{file_name}.tmp-{}-{}",
-        std::process::id(),
+        ".{file_name}.tmp-{pid}-{}",
         TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
     ));
     let result = (|| {
