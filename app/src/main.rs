@@ -112,8 +112,15 @@ fn run(cli: Cli) -> Result<String> {
 fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(text) => {
-            println!("{}", text.trim_end());
-            ExitCode::SUCCESS
+            use std::io::Write as _;
+            // A closed pipe (`umr info | head`) is not an error worth a panic.
+            match writeln!(std::io::stdout().lock(), "{}", text.trim_end()) {
+                Err(error) if error.kind() != std::io::ErrorKind::BrokenPipe => {
+                    eprintln!("umr: error: cannot write the output: {error}");
+                    ExitCode::FAILURE
+                }
+                _ => ExitCode::SUCCESS,
+            }
         }
         Err(error) => {
             eprintln!("umr: error: {error:#}");
