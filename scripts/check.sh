@@ -12,6 +12,14 @@ if command -v rustup >/dev/null 2>&1; then
     rustup target add wasm32-unknown-unknown >/dev/null
 fi
 
+# A software Vulkan adapter (Mesa lavapipe) for the headless renderer on machines without a GPU.
+if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1; then
+    sudo=""
+    if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq mesa-vulkan-drivers libvulkan1 >/dev/null
+fi
+
 # The shared demonstrations: $UMR_SHARED_DIR, else <workspace>/../shared.
 if [ -z "${UMR_SHARED_DIR:-}" ] && [ ! -d ../shared/data ]; then
     for candidate in /work/shared; do

@@ -22,6 +22,9 @@ pub enum AppError {
     /// A command-line value is invalid.
     #[error("{0}")]
     InvalidArgument(String),
+    /// Headless rendering failed.
+    #[error(transparent)]
+    Render(#[from] crate::render::offscreen::RenderError),
     /// JSON serialisation failed.
     #[error("cannot serialise JSON: {0}")]
     Json(#[from] serde_json::Error),

@@ -4,6 +4,7 @@
 
 pub mod commands;
 pub mod error;
+pub mod render;
 pub mod sample;
 
 pub use error::AppError;

@@ -7,6 +7,8 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 use umr_app::commands::{self, ConvertOptions};
+use umr_app::render::offscreen::{CameraChoice, RenderRequest, ViewFrame};
+use umr_app::render::scene::{ColorMode, OverlayOptions};
 use umr_app::sample::sample_path;
 use umr_core::episode::Compression;
 use umr_core::geometry::horizon::DEFAULT_HORIZON;
@@ -23,6 +25,18 @@ struct Cli {
 enum CompressionArg {
     Stored,
     Deflate,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum ViewArg {
+    World,
+    Ego,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum CameraArg {
+    Recording,
+    Orbit,
 }
 
 #[derive(Debug, Subcommand)]
@@ -48,6 +62,32 @@ enum Command {
         /// Print JSON.
         #[arg(long)]
         json: bool,
+    },
+    /// Render the 3D view of one frame offscreen to a PNG (no window or display needed).
+    Render {
+        /// Episode NPZ.
+        file: PathBuf,
+        /// Frame t (0-based).
+        #[arg(long)]
+        frame: usize,
+        /// Horizon H (≥ 1).
+        #[arg(long, default_value_t = DEFAULT_HORIZON)]
+        horizon: usize,
+        /// Show the scene in the world frame or in the current end-effector frame.
+        #[arg(long, value_enum, default_value = "world")]
+        view: ViewArg,
+        /// Camera of the world view (default: recording when the file has one).
+        #[arg(long, value_enum)]
+        camera: Option<CameraArg>,
+        /// Image size in pixels, width x height (e.g. 640x480).
+        #[arg(long, default_value = "640x480")]
+        size: String,
+        /// Splat diameter in pixels.
+        #[arg(long, default_value_t = 3.0)]
+        point_size: f32,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Validate and rewrite an episode (atomic; never over the input).
     Convert {
@@ -85,6 +125,36 @@ fn run(cli: Cli) -> Result<String> {
             horizon,
             json,
         }) => commands::flow::render(&commands::flow_report(&file, frame, horizon)?, json)?,
+        Some(Command::Render {
+            file,
+            frame,
+            horizon,
+            view,
+            camera,
+            size,
+            point_size,
+            out,
+        }) => {
+            let (width, height) = commands::render::parse_size(&size)?;
+            let request = RenderRequest {
+                frame,
+                horizon,
+                view: match view {
+                    ViewArg::World => ViewFrame::World,
+                    ViewArg::Ego => ViewFrame::Ego,
+                },
+                camera: camera.map(|c| match c {
+                    CameraArg::Recording => CameraChoice::Recording,
+                    CameraArg::Orbit => CameraChoice::Orbit,
+                }),
+                width,
+                height,
+                point_size_px: point_size,
+                color_mode: ColorMode::Rgb,
+                overlay: OverlayOptions::default(),
+            };
+            commands::render::render(&file, &out, &request)?
+        }
         Some(Command::Convert {
             input,
             output,

@@ -1,5 +1,6 @@
 //! The `umr` binary end to end: JSON output of `info` and `flow`, exit codes and one-line
-//! errors on bad input, and `convert` (round trip, atomic, never over its input).
+//! errors on bad input, `convert` (round trip, atomic, never over its input) and `render`
+//! (the PNG shows the end-effector marker and the cube where they project).
 
 // Test code: a panic is a test failure, exact float comparisons are deliberate, and one
 // table-like test lists every bad input.
@@ -8,7 +9,8 @@
     clippy::expect_used,
     clippy::float_cmp,
     clippy::too_many_lines,
-    clippy::cast_possible_wrap
+    clippy::cast_possible_wrap,
+    clippy::cast_sign_loss
 )]
 
 use std::path::{Path, PathBuf};
@@ -217,4 +219,134 @@ fn convert_round_trips_and_protects_its_input() {
     let labels = small_episode.layer("labels").unwrap();
     assert_eq!(labels.array.shape, vec![222, 100]);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn decode_png(path: &Path) -> (u32, u32, Vec<u8>) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut rgba = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut rgba).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgba);
+    (info.width, info.height, rgba)
+}
+
+#[test]
+fn render_draws_the_end_effector_marker_and_the_cube_where_they_project() {
+    use nalgebra::Point3;
+    use umr_app::render::camera::project_to_pixel;
+    use umr_app::render::offscreen::{
+        CameraChoice, RenderRequest, ViewFrame, request_clip_from_world,
+    };
+    use umr_app::render::scene::{ColorMode, EE_MARKER_COLOR, OverlayOptions};
+
+    let dir = temp_dir("render");
+    let sample = sample();
+    let out = dir.join("frame.png");
+    let frame = 30;
+    let status = umr(&[
+        "render",
+        sample.to_str().unwrap(),
+        "--frame",
+        "30",
+        "--size",
+        "320x320",
+        "--camera",
+        "recording",
+        "--point-size",
+        "6",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let (width, height, rgba) = decode_png(&out);
+    assert_eq!((width, height), (320, 320));
+    let pixel = |c: f64, r: f64| {
+        let i = ((r.round() as usize) * width as usize + c.round() as usize) * 4;
+        [rgba[i], rgba[i + 1], rgba[i + 2]]
+    };
+    // Not blank: many distinct colours.
+    let distinct: std::collections::HashSet<&[u8]> = rgba.chunks_exact(4).collect();
+    assert!(distinct.len() > 200, "only {} colours", distinct.len());
+    // The marker sits at the projected end-effector position.
+    let episode = umr_core::episode::read_npz_file(&sample).unwrap();
+    let request = RenderRequest {
+        frame,
+        horizon: 32,
+        view: ViewFrame::World,
+        camera: Some(CameraChoice::Recording),
+        width,
+        height,
+        point_size_px: 6.0,
+        color_mode: ColorMode::Rgb,
+        overlay: OverlayOptions::default(),
+    };
+    let clip_from_world = request_clip_from_world(&episode, &request);
+    let ee = episode.world_from_ee()[frame] * Point3::origin();
+    let (c, r) = project_to_pixel(&clip_from_world, &ee, width, height).unwrap();
+    assert_eq!(
+        pixel(c, r),
+        [EE_MARKER_COLOR[0], EE_MARKER_COLOR[1], EE_MARKER_COLOR[2]],
+        "at ({c:.1}, {r:.1})"
+    );
+    // The cube (label 1) is drawn in its recorded colours where it projects.
+    let labels = episode.layer("labels").unwrap();
+    let n = episode.points_per_frame();
+    let cube: Vec<usize> = (0..n)
+        .filter(|&i| labels.array.data.get_f64(frame * n + i) == Some(1.0))
+        .collect();
+    let colors = episode.frame_colors(frame).unwrap();
+    let mean =
+        |ch: usize| cube.iter().map(|&i| f64::from(colors[i][ch])).sum::<f64>() / cube.len() as f64;
+    let cube_rgb = [mean(0), mean(1), mean(2)];
+    let points = episode.frame_points(frame);
+    let mut hits = 0;
+    for &i in &cube {
+        let p = Point3::new(
+            f64::from(points[i][0]),
+            f64::from(points[i][1]),
+            f64::from(points[i][2]),
+        );
+        let (c, r) = project_to_pixel(&clip_from_world, &p, width, height).unwrap();
+        let got = pixel(c, r);
+        let distance: f64 = (0..3)
+            .map(|ch| (f64::from(got[ch]) - cube_rgb[ch]).abs())
+            .sum();
+        if distance < 90.0 {
+            hits += 1;
+        }
+    }
+    assert!(
+        hits * 2 > cube.len(),
+        "only {hits} of {} cube points show cube colours {cube_rgb:?}",
+        cube.len()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn render_rejects_bad_requests_with_one_line() {
+    let sample = sample();
+    let s = sample.to_str().unwrap();
+    assert_one_line_error(
+        &umr(&["render", s, "--frame", "999", "--out", "/tmp/never.png"]),
+        "frame 999 is out of range",
+    );
+    assert_one_line_error(
+        &umr(&[
+            "render",
+            s,
+            "--frame",
+            "1",
+            "--size",
+            "0x10",
+            "--out",
+            "/tmp/never.png",
+        ]),
+        "--size",
+    );
+    assert!(!Path::new("/tmp/never.png").exists());
 }

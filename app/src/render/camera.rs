@@ -1,0 +1,182 @@
+//! Cameras of the 3D view, as `clip_from_world` matrices for wgpu's clip space
+//! (x right, y up, depth in [0, 1]).
+//!
+//! * Orbit: a look-at camera around a target (`view_from_world`), perspective projection.
+//! * Recording: the demonstration's own camera, `camera_from_world = (world_from_camera)⁻¹`
+//!   with `OpenCV` axes (x right, y down, z forward) and pinhole K scaled to the output size:
+//!
+//! ```text
+//!   u = fx x/z + cx,  v = fy y/z + cy            (pixel centres at integers)
+//!   x_ndc = 2 (u + ½) / W − 1,  y_ndc = 1 − 2 (v + ½) / H
+//! ```
+//!
+//!   The recorded image size is taken as `(2 cx, 2 cy)` (principal point at the centre).
+//! * Ego: a camera fixed in the current end-effector frame `E_t`, behind and above the gripper,
+//!   so that `clip_from_world = clip_from_camera · camera_from_ee · ee_from_world`.
+
+use nalgebra::{Isometry3, Matrix3, Matrix4, Perspective3, Point3, Vector3};
+
+/// Near and far planes (m).
+pub const NEAR_M: f64 = 0.01;
+/// Far plane (m).
+pub const FAR_M: f64 = 100.0;
+
+/// Map OpenGL depth [-1, 1] to wgpu's [0, 1].
+fn gl_to_wgpu_depth() -> Matrix4<f64> {
+    Matrix4::new(
+        1.0, 0.0, 0.0, 0.0, //
+        0.0, 1.0, 0.0, 0.0, //
+        0.0, 0.0, 0.5, 0.5, //
+        0.0, 0.0, 0.0, 1.0,
+    )
+}
+
+/// An orbit camera: yaw about world z, pitch above the horizontal plane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OrbitCamera {
+    /// The point looked at (world, m).
+    pub target: Point3<f64>,
+    /// Distance from target to eye (m).
+    pub distance_m: f64,
+    /// Rotation about world z (rad).
+    pub yaw_rad: f64,
+    /// Elevation (rad), kept within ±89°.
+    pub pitch_rad: f64,
+    /// Vertical field of view (rad).
+    pub fov_y_rad: f64,
+}
+
+impl OrbitCamera {
+    /// A camera that frames an axis-aligned box.
+    #[must_use]
+    pub fn framing(min: [f32; 3], max: [f32; 3]) -> Self {
+        let lo = Vector3::new(f64::from(min[0]), f64::from(min[1]), f64::from(min[2]));
+        let hi = Vector3::new(f64::from(max[0]), f64::from(max[1]), f64::from(max[2]));
+        let radius = ((hi - lo).norm() * 0.5).max(0.05);
+        let fov_y_rad = 50f64.to_radians();
+        Self {
+            target: Point3::from((lo + hi) * 0.5),
+            distance_m: radius / (fov_y_rad * 0.5).sin() * 1.1,
+            yaw_rad: 200f64.to_radians(),
+            pitch_rad: 35f64.to_radians(),
+            fov_y_rad,
+        }
+    }
+
+    /// The eye position in the world.
+    #[must_use]
+    pub fn eye(&self) -> Point3<f64> {
+        let (sy, cy) = self.yaw_rad.sin_cos();
+        let (sp, cp) = self.pitch_rad.sin_cos();
+        self.target + Vector3::new(cp * cy, cp * sy, sp) * self.distance_m
+    }
+
+    /// `clip_from_world` for an image of `width × height` pixels.
+    #[must_use]
+    pub fn clip_from_world(&self, width: u32, height: u32) -> Matrix4<f64> {
+        let view_from_world = Isometry3::look_at_rh(&self.eye(), &self.target, &Vector3::z());
+        let aspect = f64::from(width.max(1)) / f64::from(height.max(1));
+        let projection = Perspective3::new(aspect, self.fov_y_rad, NEAR_M, FAR_M);
+        gl_to_wgpu_depth() * projection.as_matrix() * view_from_world.to_homogeneous()
+    }
+
+    /// Orbit by a mouse drag (rad).
+    pub fn rotate(&mut self, yaw_rad: f64, pitch_rad: f64) {
+        self.yaw_rad += yaw_rad;
+        self.pitch_rad =
+            (self.pitch_rad + pitch_rad).clamp(-89f64.to_radians(), 89f64.to_radians());
+    }
+
+    /// Zoom by a factor (> 1 moves away).
+    pub fn zoom(&mut self, factor: f64) {
+        self.distance_m = (self.distance_m * factor).clamp(0.02, 50.0);
+    }
+}
+
+/// `clip_from_camera` for an `OpenCV` pinhole camera (x right, y down, z forward).
+#[must_use]
+pub fn clip_from_opencv_camera(k: &Matrix3<f64>, width: u32, height: u32) -> Matrix4<f64> {
+    let (w, h) = (f64::from(width.max(1)), f64::from(height.max(1)));
+    // Scale K from the recorded size (2 cx, 2 cy) to the output size.
+    let (sx, sy) = (
+        w / (2.0 * k[(0, 2)]).max(1.0),
+        h / (2.0 * k[(1, 2)]).max(1.0),
+    );
+    let (fx, fy, cx, cy) = (
+        k[(0, 0)] * sx,
+        k[(1, 1)] * sy,
+        k[(0, 2)] * sx,
+        k[(1, 2)] * sy,
+    );
+    let a = FAR_M / (FAR_M - NEAR_M);
+    Matrix4::new(
+        2.0 * fx / w,
+        0.0,
+        2.0 * (cx + 0.5) / w - 1.0,
+        0.0, //
+        0.0,
+        -2.0 * fy / h,
+        1.0 - 2.0 * (cy + 0.5) / h,
+        0.0, //
+        0.0,
+        0.0,
+        a,
+        -a * NEAR_M, //
+        0.0,
+        0.0,
+        1.0,
+        0.0,
+    )
+}
+
+/// `clip_from_world` of the recording camera.
+#[must_use]
+pub fn recording_clip_from_world(
+    world_from_camera: &Matrix4<f64>,
+    k: &Matrix3<f64>,
+    width: u32,
+    height: u32,
+) -> Matrix4<f64> {
+    let camera_from_world = world_from_camera
+        .try_inverse()
+        .unwrap_or_else(Matrix4::identity);
+    clip_from_opencv_camera(k, width, height) * camera_from_world
+}
+
+/// `clip_from_world` of the ego camera: fixed in `E_t`, behind and above the gripper.
+#[must_use]
+pub fn ego_clip_from_world(
+    world_from_ee: &Isometry3<f64>,
+    width: u32,
+    height: u32,
+) -> Matrix4<f64> {
+    // In E_t, z is the approach direction (out of the gripper); "above" is −z.
+    let eye_in_ee = Point3::new(-0.35, 0.0, -0.45);
+    let target_in_ee = Point3::new(0.0, 0.0, 0.08);
+    let camera_from_ee = Isometry3::look_at_rh(&eye_in_ee, &target_in_ee, &-Vector3::z());
+    let aspect = f64::from(width.max(1)) / f64::from(height.max(1));
+    let projection = Perspective3::new(aspect, 55f64.to_radians(), NEAR_M, FAR_M);
+    gl_to_wgpu_depth()
+        * projection.as_matrix()
+        * (camera_from_ee * world_from_ee.inverse()).to_homogeneous()
+}
+
+/// Project a world point to pixel coordinates (column, row) with `clip_from_world`; `None`
+/// behind the camera.
+#[must_use]
+pub fn project_to_pixel(
+    clip_from_world: &Matrix4<f64>,
+    p: &Point3<f64>,
+    width: u32,
+    height: u32,
+) -> Option<(f64, f64)> {
+    let clip = clip_from_world * p.to_homogeneous();
+    if clip.w <= 1e-9 {
+        return None;
+    }
+    let (x, y) = (clip.x / clip.w, clip.y / clip.w);
+    Some((
+        (x + 1.0) * 0.5 * f64::from(width) - 0.5,
+        (1.0 - y) * 0.5 * f64::from(height) - 0.5,
+    ))
+}

@@ -1,0 +1,296 @@
+//! What the 3D view draws for one frame, built on the CPU from an episode and its UMR chunk:
+//! the ground grid, the Ego Trajectory (polyline and triads placed in the world by `C`), the
+//! World Flow ghosts (end-effector triads `Δ^W T_k · C` and foreground points `Δ^W T_k · p`),
+//! the recorded end-effector path and the end-effector marker.
+
+use bytemuck::{Pod, Zeroable};
+use nalgebra::{Isometry3, Point3, Vector3};
+use umr_core::episode::Episode;
+use umr_core::geometry::UmrChunk;
+
+/// One splat: world position and RGBA colour (16 bytes, a vertex-buffer instance).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct PointInstance {
+    /// World position (m).
+    pub position: [f32; 3],
+    /// RGBA.
+    pub color: [u8; 4],
+}
+
+/// One end of a line segment.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct LineVertex {
+    /// World position (m).
+    pub position: [f32; 3],
+    /// RGBA.
+    pub color: [u8; 4],
+}
+
+/// Colour of the end-effector marker, drawn on top of everything.
+pub const EE_MARKER_COLOR: [u8; 4] = [255, 0, 255, 255];
+/// Colour of the Ego Trajectory polyline.
+pub const EGO_COLOR: [u8; 4] = [40, 220, 255, 255];
+/// Colour of World Flow ghosts.
+pub const FLOW_COLOR: [u8; 4] = [255, 150, 30, 255];
+/// Colour of the recorded end-effector path.
+pub const PATH_COLOR: [u8; 4] = [120, 120, 200, 255];
+/// Colour of the ground grid.
+pub const GRID_COLOR: [u8; 4] = [90, 90, 90, 255];
+
+/// How points are coloured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ColorMode {
+    /// The recorded RGB (height when there is none).
+    #[default]
+    Rgb,
+    /// A colour map of the height z.
+    Height,
+    /// The `labels` layer (or `foreground` scores), one colour per id.
+    Layer,
+}
+
+/// Which points World Flow carries: the `foreground` layer (≥ 0.5), else points with a
+/// non-zero `labels` id within `radius_m` of the end-effector, else (no layer) any point within
+/// `radius_m` while the gripper is closed.
+#[must_use]
+pub fn foreground_indices(episode: &Episode, frame: usize, radius_m: f64) -> Vec<usize> {
+    let points = episode.frame_points(frame);
+    let n = episode.points_per_frame();
+    let value = |name: &str, i: usize| {
+        episode
+            .layer(name)
+            .and_then(|l| l.array.data.get_f64(frame * n + i))
+    };
+    let Some(ee) = episode.world_from_ee().get(frame) else {
+        return Vec::new();
+    };
+    let near = |p: &[f32; 3]| {
+        let d =
+            Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])) - ee.translation.vector;
+        d.norm() <= radius_m
+    };
+    if episode.layer("foreground").is_some() {
+        return (0..points.len())
+            .filter(|&i| value("foreground", i).is_some_and(|v| v >= 0.5))
+            .collect();
+    }
+    if episode.layer("labels").is_some() {
+        return (0..points.len())
+            .filter(|&i| value("labels", i).is_some_and(|v| v != 0.0) && near(&points[i]))
+            .collect();
+    }
+    let closed = episode.gripper().get(frame).is_some_and(|&g| g >= 0.5);
+    if !closed {
+        return Vec::new();
+    }
+    (0..points.len()).filter(|&i| near(&points[i])).collect()
+}
+
+// The values are clamped to [0, 255] before the casts.
+#[allow(clippy::cast_sign_loss)]
+fn height_color(z: f32, lo: f32, hi: f32) -> [u8; 4] {
+    let s = ((z - lo) / (hi - lo).max(1e-6)).clamp(0.0, 1.0);
+    // Blue → green → yellow.
+    let r = (255.0 * (2.0 * s - 1.0).clamp(0.0, 1.0)) as u8;
+    let g = (255.0 * (2.0 * s).clamp(0.0, 1.0)) as u8;
+    let b = (255.0 * (1.0 - 2.0 * s).clamp(0.0, 1.0)) as u8;
+    [r, g, b, 255]
+}
+
+/// A fixed, distinct colour per label id.
+#[must_use]
+// `abs()` first, so the cast cannot lose a sign.
+#[allow(clippy::cast_sign_loss)]
+pub fn label_color(id: f64) -> [u8; 4] {
+    const PALETTE: [[u8; 4]; 8] = [
+        [110, 110, 110, 255],
+        [230, 60, 60, 255],
+        [60, 180, 75, 255],
+        [70, 110, 240, 255],
+        [245, 200, 40, 255],
+        [145, 30, 180, 255],
+        [70, 240, 240, 255],
+        [240, 50, 230, 255],
+    ];
+    let index = if id.is_finite() {
+        (id.abs() as usize) % PALETTE.len()
+    } else {
+        0
+    };
+    PALETTE[index]
+}
+
+/// Every frame's points as splat instances, frame-major (uploaded to the GPU once).
+#[must_use]
+pub fn cloud_instances(episode: &Episode, mode: ColorMode) -> Vec<PointInstance> {
+    let summary_lo = episode
+        .points()
+        .iter()
+        .map(|p| p[2])
+        .fold(f32::INFINITY, f32::min);
+    let summary_hi = episode
+        .points()
+        .iter()
+        .map(|p| p[2])
+        .fold(f32::NEG_INFINITY, f32::max);
+    let layer = episode
+        .layer("labels")
+        .or_else(|| episode.layer("foreground"));
+    episode
+        .points()
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let color = match (mode, episode.colors(), layer) {
+                (ColorMode::Rgb, Some(c), _) => [c[i][0], c[i][1], c[i][2], 255],
+                (ColorMode::Layer, _, Some(l)) => {
+                    label_color(l.array.data.get_f64(i).unwrap_or(0.0))
+                }
+                _ => height_color(p[2], summary_lo, summary_hi),
+            };
+            PointInstance {
+                position: *p,
+                color,
+            }
+        })
+        .collect()
+}
+
+/// The overlay geometry of one frame.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Overlay {
+    /// Depth-tested line segments (pairs of vertices).
+    pub lines: Vec<LineVertex>,
+    /// Depth-tested splats (World Flow ghosts of the foreground).
+    pub ghosts: Vec<PointInstance>,
+    /// Splats drawn on top of everything (the end-effector marker).
+    pub markers: Vec<PointInstance>,
+}
+
+impl Overlay {
+    fn segment(&mut self, a: Point3<f64>, b: Point3<f64>, color: [u8; 4]) {
+        let v = |p: Point3<f64>| LineVertex {
+            position: [p.x as f32, p.y as f32, p.z as f32],
+            color,
+        };
+        self.lines.push(v(a));
+        self.lines.push(v(b));
+    }
+
+    fn triad(&mut self, pose: &Isometry3<f64>, length_m: f64, tint: Option<[u8; 4]>) {
+        let o = pose * Point3::origin();
+        let axes = [
+            (Vector3::x(), [230, 40, 40, 255]),
+            (Vector3::y(), [40, 200, 40, 255]),
+            (Vector3::z(), [50, 90, 240, 255]),
+        ];
+        for (axis, color) in axes {
+            self.segment(
+                o,
+                pose * Point3::from(axis * length_m),
+                tint.unwrap_or(color),
+            );
+        }
+    }
+}
+
+/// What to put in the overlay.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OverlayOptions {
+    /// Offsets k (1..=H) at which World Flow ghosts are drawn.
+    pub ghost_ks: Vec<usize>,
+    /// Radius (m) of the foreground around the end-effector when no layer says otherwise.
+    pub foreground_radius_m: f64,
+    /// Draw the ground grid.
+    pub grid: bool,
+}
+
+impl Default for OverlayOptions {
+    fn default() -> Self {
+        Self {
+            ghost_ks: vec![16, 32],
+            foreground_radius_m: 0.1,
+            grid: true,
+        }
+    }
+}
+
+/// Build the overlay of `chunk` (its frame and horizon) for `episode`.
+#[must_use]
+pub fn overlay(episode: &Episode, chunk: &UmrChunk, options: &OverlayOptions) -> Overlay {
+    let mut out = Overlay::default();
+    let c = chunk.world_from_ee;
+    if options.grid {
+        let lo = episode.points().iter().fold([f32::INFINITY; 3], |m, p| {
+            [m[0].min(p[0]), m[1].min(p[1]), m[2].min(p[2])]
+        });
+        let hi = episode
+            .points()
+            .iter()
+            .fold([f32::NEG_INFINITY; 3], |m, p| {
+                [m[0].max(p[0]), m[1].max(p[1]), m[2].max(p[2])]
+            });
+        let step = 0.1;
+        let z = f64::from(lo[2]);
+        let (x0, x1) = (
+            (f64::from(lo[0]) / step).floor() * step,
+            (f64::from(hi[0]) / step).ceil() * step,
+        );
+        let (y0, y1) = (
+            (f64::from(lo[1]) / step).floor() * step,
+            (f64::from(hi[1]) / step).ceil() * step,
+        );
+        let mut x = x0;
+        while x <= x1 + 1e-9 {
+            out.segment(Point3::new(x, y0, z), Point3::new(x, y1, z), GRID_COLOR);
+            x += step;
+        }
+        let mut y = y0;
+        while y <= y1 + 1e-9 {
+            out.segment(Point3::new(x0, y, z), Point3::new(x1, y, z), GRID_COLOR);
+            y += step;
+        }
+        out.triad(&Isometry3::identity(), 0.1, None);
+    }
+    // The recorded end-effector path.
+    for w in episode.world_from_ee().windows(2) {
+        out.segment(w[0] * Point3::origin(), w[1] * Point3::origin(), PATH_COLOR);
+    }
+    // Ego Trajectory placed in the world: C · E_t T_{E,t+k}.
+    let mut previous = c * Point3::origin();
+    for (k, ego) in chunk.ego_trajectory.iter().enumerate() {
+        let world_pose = c * ego;
+        let here = world_pose * Point3::origin();
+        out.segment(previous, here, EGO_COLOR);
+        previous = here;
+        if (k + 1) % 8 == 0 || k + 1 == chunk.horizon {
+            out.triad(&world_pose, 0.03, None);
+        }
+    }
+    out.triad(&c, 0.05, None);
+    // World Flow ghosts: Δ^W T_k carries the end-effector and the foreground.
+    let foreground = foreground_indices(episode, chunk.frame, options.foreground_radius_m);
+    let points = episode.frame_points(chunk.frame);
+    for &k in &options.ghost_ks {
+        let Some(flow) = chunk.world_flow.get(k.saturating_sub(1)) else {
+            continue;
+        };
+        out.triad(&(flow * c), 0.04, Some(FLOW_COLOR));
+        for &i in &foreground {
+            let p = points[i];
+            let q = flow * Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+            out.ghosts.push(PointInstance {
+                position: [q.x as f32, q.y as f32, q.z as f32],
+                color: FLOW_COLOR,
+            });
+        }
+    }
+    let t = c.translation.vector;
+    out.markers.push(PointInstance {
+        position: [t.x as f32, t.y as f32, t.z as f32],
+        color: EE_MARKER_COLOR,
+    });
+    out
+}
