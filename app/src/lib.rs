@@ -6,5 +6,6 @@ pub mod commands;
 pub mod error;
 pub mod render;
 pub mod sample;
+pub mod viewer;
 
 pub use error::AppError;

@@ -1,5 +1,5 @@
 //! The native `umr` binary: parses arguments and runs the `umr_app` commands. With no
-//! subcommand it summarises the bundled sample demonstration.
+//! subcommand it opens the viewer on the bundled sample demonstration.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -10,6 +10,8 @@ use umr_app::commands::{self, ConvertOptions};
 use umr_app::render::offscreen::{CameraChoice, RenderRequest, ViewFrame};
 use umr_app::render::scene::{ColorMode, OverlayOptions};
 use umr_app::sample::sample_path;
+use umr_app::viewer::ViewerState;
+use umr_app::viewer::app::run_native;
 use umr_core::episode::Compression;
 use umr_core::geometry::horizon::DEFAULT_HORIZON;
 
@@ -41,6 +43,11 @@ enum CameraArg {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Open the viewer (default: the bundled sample).
+    View {
+        /// Episode NPZ.
+        file: Option<PathBuf>,
+    },
     /// Frames, points, duration, gripper events, EE path length, bounding box and layers.
     Info {
         /// Episode NPZ (default: the bundled sample).
@@ -113,9 +120,18 @@ enum Command {
     },
 }
 
+fn view(path: &std::path::Path) -> Result<String> {
+    let mut state = ViewerState::default();
+    // A file that does not open is shown in the viewer's error panel; the viewer still starts.
+    state.open_path(path);
+    run_native(state).map_err(|e| anyhow::anyhow!("cannot open the viewer window: {e}"))?;
+    Ok(String::new())
+}
+
 fn run(cli: Cli) -> Result<String> {
     Ok(match cli.command {
-        None => commands::info(&sample_path(), false)?,
+        None => view(&sample_path())?,
+        Some(Command::View { file }) => view(&file.unwrap_or_else(sample_path))?,
         Some(Command::Info { file, json }) => {
             commands::info(&file.unwrap_or_else(sample_path), json)?
         }
@@ -181,6 +197,7 @@ fn run(cli: Cli) -> Result<String> {
 
 fn main() -> ExitCode {
     match run(Cli::parse()) {
+        Ok(text) if text.is_empty() => ExitCode::SUCCESS,
         Ok(text) => {
             use std::io::Write as _;
             // A closed pipe (`umr info | head`) is not an error worth a panic.

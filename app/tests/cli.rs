@@ -77,8 +77,8 @@ fn info_json_describes_the_bundled_sample() {
         );
     }
     assert_eq!(info["layers"], serde_json::json!(["labels"]));
-    // Without a subcommand, `umr` summarises the same sample.
-    let plain = umr(&[]);
+    // Without a file, `umr info` summarises the same sample.
+    let plain = umr(&["info"]);
     assert!(plain.status.success());
     assert!(String::from_utf8_lossy(&plain.stdout).contains("points per frame  4096"));
 }

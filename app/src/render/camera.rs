@@ -10,7 +10,8 @@
 //!   x_ndc = 2 (u + ½) / W − 1,  y_ndc = 1 − 2 (v + ½) / H
 //! ```
 //!
-//!   The recorded image size is taken as `(2 cx, 2 cy)` (principal point at the centre).
+//!   The recorded image size is taken as `(2 cx, 2 cy)` (principal point at the centre); K is
+//!   scaled uniformly to fit the output and centred.
 //! * Ego: a camera fixed in the current end-effector frame `E_t`, behind and above the gripper,
 //!   so that `clip_from_world = clip_from_camera · camera_from_ee · ee_from_world`.
 
@@ -97,16 +98,14 @@ impl OrbitCamera {
 #[must_use]
 pub fn clip_from_opencv_camera(k: &Matrix3<f64>, width: u32, height: u32) -> Matrix4<f64> {
     let (w, h) = (f64::from(width.max(1)), f64::from(height.max(1)));
-    // Scale K from the recorded size (2 cx, 2 cy) to the output size.
-    let (sx, sy) = (
-        w / (2.0 * k[(0, 2)]).max(1.0),
-        h / (2.0 * k[(1, 2)]).max(1.0),
-    );
-    let (fx, fy, cx, cy) = (
-        k[(0, 0)] * sx,
-        k[(1, 1)] * sy,
-        k[(0, 2)] * sx,
-        k[(1, 2)] * sy,
+    // Scale K from the recorded size (2 cx, 2 cy) to fit the output, keeping square pixels, and
+    // centre it (letterbox) when the aspect ratios differ.
+    let (w0, h0) = ((2.0 * k[(0, 2)]).max(1.0), (2.0 * k[(1, 2)]).max(1.0));
+    let s = (w / w0).min(h / h0);
+    let (fx, fy) = (k[(0, 0)] * s, k[(1, 1)] * s);
+    let (cx, cy) = (
+        k[(0, 2)] * s + 0.5 * (w - w0 * s),
+        k[(1, 2)] * s + 0.5 * (h - h0 * s),
     );
     let a = FAR_M / (FAR_M - NEAR_M);
     Matrix4::new(

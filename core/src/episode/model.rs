@@ -143,7 +143,7 @@ fn check_pose(m: &mut Matrix4<f64>, frame: usize) -> Result<Pose, EpisodeErrorKi
     let drift = rotation_drift(&r);
     if drift > MAX_ROTATION_DRIFT {
         return Err(bad(format!(
-            "rotation is not orthonormal: max |RᵀR − I| = {drift:e} > {MAX_ROTATION_DRIFT:e}"
+            "rotation is not orthonormal: max |R^T R - I| = {drift:e} > {MAX_ROTATION_DRIFT:e}"
         )));
     }
     let r = if drift > REORTHONORMALIZE_DRIFT {

@@ -302,7 +302,7 @@ fn decode_ee_pose(array: &NpyArray, t: usize) -> Result<Vec<Matrix4<f64>>, Episo
                     if (norm - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
                         return Err(EpisodeErrorKind::BadPose {
                             frame,
-                            message: format!("quaternion [qx, qy, qz, qw] = {:?} has norm {norm}, not 1 (±{QUATERNION_NORM_TOLERANCE})", &p[3..7]),
+                            message: format!("quaternion [qx, qy, qz, qw] = {:?} has norm {norm}, not 1 (+/- {QUATERNION_NORM_TOLERANCE})", &p[3..7]),
                         });
                     }
                     let pose = Isometry3::from_parts(

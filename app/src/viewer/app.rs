@@ -1,0 +1,466 @@
+//! The viewer UI (egui): the top bar (open a file, recent files, the error panel), the control
+//! panel (frame switch, colouring, horizon, World Flow ghosts, the conjugation check), the
+//! timeline (slider, play/pause, speed, gripper events, keys), the plots and the 3D view.
+//! `ViewerApp::show` draws everything into a `Ui`, so tests drive it through `egui_kittest`
+//! without a window and the native and web entries only start it.
+
+use std::path::PathBuf;
+
+use egui_plot::{Legend, Line, Plot, PlotPoints, VLine};
+use umr_core::episode::summary::GripperEventKind;
+use umr_core::geometry::se3::rotation_distance_rad;
+
+use super::state::ViewerState;
+use super::view3d::{View3d, handle_camera_input};
+use crate::render::camera::OrbitCamera;
+use crate::render::offscreen::ViewFrame;
+use crate::render::scene::ColorMode;
+
+/// The viewer: its state, the 3D view's GPU resources and the open-file field.
+pub struct ViewerApp {
+    /// Everything the UI shows.
+    pub state: ViewerState,
+    view3d: Option<View3d>,
+    path_input: String,
+}
+
+impl ViewerApp {
+    /// A viewer with `state` (e.g. after opening a file).
+    #[must_use]
+    pub fn new(state: ViewerState) -> Self {
+        let path_input = state.source.clone();
+        Self {
+            state,
+            view3d: None,
+            path_input,
+        }
+    }
+
+    /// Draw the whole UI; `render_state` is egui's wgpu state (`None` draws no 3D view, as in
+    /// UI tests without a GPU).
+    pub fn show(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
+        self.handle_input(ui.ctx());
+        egui::Panel::top("umr_top").show(ui, |ui| self.top_bar_ui(ui));
+        egui::Panel::left("umr_controls")
+            .default_size(260.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.controls_ui(ui));
+            });
+        egui::Panel::bottom("umr_timeline").show(ui, |ui| self.timeline_ui(ui));
+        egui::Panel::bottom("umr_plots")
+            .default_size(170.0)
+            .resizable(true)
+            .show(ui, |ui| self.plots_ui(ui));
+        egui::CentralPanel::default().show(ui, |ui| self.view_ui(ui, render_state));
+        if self.state.playing {
+            ui.ctx().request_repaint();
+        }
+    }
+
+    fn handle_input(&mut self, ctx: &egui::Context) {
+        let typing = ctx.memory(|m| m.focused().is_some());
+        let (space, left, right, dt, dropped) = ctx.input(|i| {
+            (
+                i.key_pressed(egui::Key::Space),
+                i.key_pressed(egui::Key::ArrowLeft),
+                i.key_pressed(egui::Key::ArrowRight),
+                f64::from(i.stable_dt),
+                i.raw.dropped_files.clone(),
+            )
+        });
+        if !typing {
+            if space {
+                self.state.playing = !self.state.playing;
+            }
+            if left {
+                self.state.step(-1);
+            }
+            if right {
+                self.state.step(1);
+            }
+        }
+        self.state.tick(dt.min(0.25));
+        for file in dropped {
+            let name = file.path().display().to_string();
+            match file.bytes() {
+                Ok(bytes) => {
+                    self.state.open_bytes(&name, &bytes);
+                }
+                Err(error) => {
+                    self.state.error =
+                        Some(format!("{name}: cannot read the dropped file: {error}"));
+                }
+            }
+        }
+    }
+
+    fn top_bar_ui(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            ui.strong("UMR Studio");
+            ui.separator();
+            let field = ui.add(
+                egui::TextEdit::singleline(&mut self.path_input)
+                    .hint_text("episode .npz path")
+                    .desired_width(360.0),
+            );
+            let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            if ui.button("Open").clicked() || enter {
+                let path = PathBuf::from(self.path_input.trim());
+                self.state.open_path(&path);
+            }
+            ui.menu_button("Recent", |ui| {
+                if self.state.recent.is_empty() {
+                    ui.label("none yet");
+                }
+                for recent in self.state.recent.clone() {
+                    if ui.button(&recent).clicked() {
+                        self.path_input.clone_from(&recent);
+                        self.state.open_path(&PathBuf::from(&recent));
+                        ui.close();
+                    }
+                }
+            });
+            ui.label("or drop a file here");
+        });
+        if let Some(error) = self.state.error.clone() {
+            egui::Frame::new()
+                .fill(egui::Color32::from_rgb(80, 20, 20))
+                .inner_margin(6.0)
+                .show(ui, |ui| {
+                    ui.horizontal(|ui| {
+                        ui.colored_label(
+                            egui::Color32::from_rgb(255, 160, 160),
+                            format!("Error: {error}"),
+                        );
+                        if ui.button("Dismiss").clicked() {
+                            self.state.error = None;
+                        }
+                    });
+                });
+        }
+    }
+
+    fn controls_ui(&mut self, ui: &mut egui::Ui) {
+        let state = &mut self.state;
+        ui.heading("Episode");
+        match &state.episode {
+            Some(e) => {
+                ui.label(state.source.clone());
+                ui.label(format!(
+                    "{} frames x {} points",
+                    e.frames(),
+                    e.points_per_frame()
+                ));
+                if let Some(text) = e.instruction() {
+                    ui.label(format!("\"{text}\""));
+                }
+            }
+            None => {
+                ui.label("No episode open.");
+            }
+        }
+        ui.separator();
+        ui.heading("View");
+        let mut ego = state.view == ViewFrame::Ego;
+        if ui
+            .checkbox(&mut ego, "Ego frame E_t (else world W)")
+            .changed()
+        {
+            state.toggle_view();
+        }
+        ui.horizontal(|ui| {
+            ui.label("Colour");
+            ui.selectable_value(&mut state.color_mode, ColorMode::Rgb, "RGB");
+            ui.selectable_value(&mut state.color_mode, ColorMode::Height, "Height");
+            ui.selectable_value(&mut state.color_mode, ColorMode::Layer, "Layer");
+        });
+        Self::camera_buttons_ui(state, ui);
+        if let Some(view) = &mut self.view3d {
+            ui.add(egui::Slider::new(&mut view.point_size_px, 1.0..=12.0).text("point size px"));
+        }
+        ui.separator();
+        ui.heading("World Flow vs Ego Trajectory");
+        let mut h = state.horizon;
+        if ui
+            .add(egui::Slider::new(&mut h, 1..=64).text("horizon H"))
+            .changed()
+        {
+            state.set_horizon(h);
+        }
+        let mut radius = state.foreground_radius_m;
+        if ui
+            .add(egui::Slider::new(&mut radius, 0.01..=0.5).text("foreground radius m"))
+            .changed()
+        {
+            state.foreground_radius_m = radius;
+            state.overlay_revision += 1;
+        }
+        ui.horizontal(|ui| {
+            ui.label("ghosts at k =");
+            for k in [1, 8, 16, 24, 32, 48, 64] {
+                if k > state.horizon {
+                    continue;
+                }
+                let mut on = state.ghost_ks.contains(&k);
+                if ui.checkbox(&mut on, k.to_string()).changed() {
+                    if on {
+                        state.ghost_ks.push(k);
+                    } else {
+                        state.ghost_ks.retain(|&x| x != k);
+                    }
+                    state.overlay_revision += 1;
+                }
+            }
+        });
+        if let Some(chunk) = &state.chunk {
+            let r = chunk.conjugation_residual;
+            let color = if state.residual_exceeds_tolerance() {
+                egui::Color32::from_rgb(255, 90, 90)
+            } else {
+                egui::Color32::from_rgb(120, 220, 120)
+            };
+            ui.colored_label(
+                color,
+                format!(
+                    "conjugation residual |C^-1 dW C - E|: {:.2e} m, {:.2e} rad",
+                    r.translation_m, r.rotation_rad
+                ),
+            );
+            let c = chunk.world_from_ee.translation.vector;
+            ui.label(format!(
+                "C translation [{:.3}, {:.3}, {:.3}] m",
+                c.x, c.y, c.z
+            ));
+            if let Some(last) = chunk.ego_trajectory.last() {
+                let t = last.translation.vector;
+                ui.label(format!(
+                    "E_t T_(t+H) [{:+.3}, {:+.3}, {:+.3}] m",
+                    t.x, t.y, t.z
+                ));
+            }
+        }
+    }
+
+    fn camera_buttons_ui(state: &mut ViewerState, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            if ui.button("Frame scene").clicked()
+                && let Some(e) = &state.episode
+            {
+                let s = umr_core::episode::EpisodeSummary::of(e);
+                state.camera = OrbitCamera::framing(s.bbox_min, s.bbox_max);
+                state.recording_camera = false;
+            }
+            let has_camera = state.episode.as_ref().is_some_and(|e| {
+                e.camera_extrinsics().is_some() && e.camera_intrinsics().is_some()
+            });
+            if ui
+                .add_enabled(has_camera, egui::Button::new("Recording camera"))
+                .clicked()
+            {
+                state.recording_camera = true;
+            }
+            if ui.button("Reset").clicked() {
+                state.camera = OrbitCamera::framing([-0.5; 3], [0.5; 3]);
+                if let Some(e) = &state.episode {
+                    let s = umr_core::episode::EpisodeSummary::of(e);
+                    state.camera = OrbitCamera::framing(s.bbox_min, s.bbox_max);
+                }
+                state.recording_camera = false;
+            }
+        });
+    }
+
+    fn timeline_ui(&mut self, ui: &mut egui::Ui) {
+        let state = &mut self.state;
+        let frames = state.frames();
+        ui.horizontal(|ui| {
+            if ui
+                .button(if state.playing { "Pause" } else { "Play" })
+                .clicked()
+            {
+                state.playing = !state.playing;
+            }
+            if ui
+                .button("<")
+                .on_hover_text("previous frame (Left)")
+                .clicked()
+            {
+                state.step(-1);
+            }
+            if ui.button(">").on_hover_text("next frame (Right)").clicked() {
+                state.step(1);
+            }
+            ui.add(
+                egui::Slider::new(&mut state.speed, 0.1..=4.0)
+                    .logarithmic(true)
+                    .text("speed"),
+            );
+            let mut frame = state.frame;
+            let slider = ui.add_enabled(
+                frames > 0,
+                egui::Slider::new(&mut frame, 0..=frames.saturating_sub(1)).text("frame"),
+            );
+            if slider.changed() {
+                state.set_frame(frame);
+            }
+            // Gripper events marked under the slider.
+            if frames > 1 {
+                let rect = slider.rect;
+                let width = (rect.width() - 60.0).max(1.0);
+                for event in &state.events {
+                    let x = rect.left() + width * event.frame as f32 / (frames - 1) as f32;
+                    let color = match event.kind {
+                        GripperEventKind::Close => egui::Color32::from_rgb(255, 120, 60),
+                        GripperEventKind::Open => egui::Color32::from_rgb(80, 200, 255),
+                    };
+                    ui.painter().line_segment(
+                        [
+                            egui::pos2(x, rect.bottom() - 3.0),
+                            egui::pos2(x, rect.bottom() + 3.0),
+                        ],
+                        (3.0, color),
+                    );
+                }
+            }
+            if let Some(e) = &state.episode {
+                ui.label(format!("t = {:.2} s", e.timestamps_s()[state.frame]));
+            }
+        });
+        ui.horizontal(|ui| {
+            let events: Vec<String> = state
+                .events
+                .iter()
+                .map(|e| {
+                    format!(
+                        "{} @ {}",
+                        if e.kind == GripperEventKind::Close {
+                            "close"
+                        } else {
+                            "open"
+                        },
+                        e.frame
+                    )
+                })
+                .collect();
+            ui.small(format!(
+                "gripper events: {}   keys: Space play/pause, Left/Right step",
+                if events.is_empty() {
+                    "none".into()
+                } else {
+                    events.join(", ")
+                }
+            ));
+        });
+    }
+
+    fn plots_ui(&self, ui: &mut egui::Ui) {
+        let state = &self.state;
+        let Some(e) = &state.episode else { return };
+        let ts = e.timestamps_s();
+        let poses = e.world_from_ee();
+        let now = ts[state.frame];
+        let series = |f: &dyn Fn(usize) -> f64| {
+            (0..e.frames())
+                .map(|t| [ts[t], f(t)])
+                .collect::<PlotPoints>()
+        };
+        ui.columns(2, |columns| {
+            Plot::new("umr_ee_plot")
+                .legend(Legend::default())
+                .height(150.0)
+                .show(&mut columns[0], |plot| {
+                    for (axis, name) in ["x", "y", "z"].iter().enumerate() {
+                        plot.line(Line::new(
+                            format!("EE {name} m"),
+                            series(&|t| poses[t].translation.vector[axis]),
+                        ));
+                    }
+                    plot.line(Line::new(
+                        "EE rotation from t=0 rad",
+                        series(&|t| rotation_distance_rad(&poses[0], &poses[t])),
+                    ));
+                    plot.line(Line::new("gripper", series(&|t| e.gripper()[t])));
+                    plot.vline(VLine::new("now", now));
+                });
+            Plot::new("umr_residual_plot")
+                .legend(Legend::default())
+                .height(150.0)
+                .show(&mut columns[1], |plot| {
+                    let r = &state.residuals;
+                    plot.line(Line::new(
+                        "residual m",
+                        r.iter()
+                            .enumerate()
+                            .map(|(t, d)| [ts[t], d.translation_m])
+                            .collect::<PlotPoints>(),
+                    ));
+                    plot.line(Line::new(
+                        "residual rad",
+                        r.iter()
+                            .enumerate()
+                            .map(|(t, d)| [ts[t], d.rotation_rad])
+                            .collect::<PlotPoints>(),
+                    ));
+                    plot.vline(VLine::new("now", now));
+                });
+        });
+    }
+
+    // Sizes are non-negative egui lengths, rounded before the casts.
+    #[allow(clippy::cast_sign_loss)]
+    fn view_ui(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
+        let size = ui.available_size();
+        let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
+        handle_camera_input(&response, &mut self.state);
+        let Some(render_state) = render_state else {
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "3D view needs a wgpu device",
+                egui::FontId::proportional(16.0),
+                egui::Color32::GRAY,
+            );
+            return;
+        };
+        let view = self.view3d.get_or_insert_with(|| View3d::new(render_state));
+        let ppp = ui.ctx().pixels_per_point();
+        let px = [
+            (rect.width() * ppp).round() as u32,
+            (rect.height() * ppp).round() as u32,
+        ];
+        if px[0] == 0 || px[1] == 0 {
+            return;
+        }
+        if let Some(texture) = view.render(render_state, &self.state, px) {
+            ui.painter().image(
+                texture,
+                rect,
+                egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+                egui::Color32::WHITE,
+            );
+        }
+    }
+}
+
+impl eframe::App for ViewerApp {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let render_state = frame.wgpu_render_state().cloned();
+        self.show(ui, render_state.as_ref());
+    }
+}
+
+/// Open the native viewer window on `state`.
+pub fn run_native(state: ViewerState) -> Result<(), eframe::Error> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_inner_size([1400.0, 900.0])
+            .with_title("UMR Studio"),
+        renderer: eframe::Renderer::Wgpu,
+        ..eframe::NativeOptions::default()
+    };
+    eframe::run_native(
+        "UMR Studio",
+        options,
+        Box::new(|_| Ok(Box::new(ViewerApp::new(state)))),
+    )
+}

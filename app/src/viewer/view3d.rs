@@ -1,0 +1,260 @@
+//! The 3D view inside egui: the scene is rendered with wgpu into the view's own colour + depth
+//! target (MSAA where the adapter allows), then shown as an egui image — egui's own pass has no
+//! depth buffer. The episode's clouds are uploaded once; changing frame only moves a buffer
+//! offset and rebuilds the small overlay.
+
+use egui_wgpu::RenderState;
+use nalgebra::Vector3;
+
+use super::state::ViewerState;
+use crate::render::camera::recording_clip_from_world;
+use crate::render::gpu::{DEPTH_FORMAT, Globals, SceneRenderer};
+use crate::render::offscreen::{BACKGROUND, COLOR_FORMAT, ViewFrame};
+use crate::render::scene::{OverlayOptions, cloud_instances, overlay};
+
+struct Targets {
+    size: [u32; 2],
+    color: wgpu::Texture,
+    msaa: Option<wgpu::Texture>,
+    depth: wgpu::Texture,
+    texture_id: egui::TextureId,
+}
+
+/// GPU resources of the 3D view.
+pub struct View3d {
+    renderer: SceneRenderer,
+    sample_count: u32,
+    targets: Option<Targets>,
+    uploaded_episode: u64,
+    uploaded_overlay: u64,
+    uploaded_color_mode: crate::render::scene::ColorMode,
+    /// Splat diameter (px).
+    pub point_size_px: f32,
+}
+
+impl View3d {
+    /// Create the pipelines on egui's device.
+    #[must_use]
+    pub fn new(render_state: &RenderState) -> Self {
+        let flags = render_state
+            .adapter
+            .get_texture_format_features(COLOR_FORMAT)
+            .flags;
+        let sample_count = if flags.sample_count_supported(4) {
+            4
+        } else {
+            1
+        };
+        Self {
+            renderer: SceneRenderer::new(&render_state.device, COLOR_FORMAT, sample_count),
+            sample_count,
+            targets: None,
+            uploaded_episode: u64::MAX,
+            uploaded_overlay: u64::MAX,
+            uploaded_color_mode: crate::render::scene::ColorMode::Rgb,
+            point_size_px: 3.0,
+        }
+    }
+
+    fn ensure_targets(&mut self, render_state: &RenderState, size: [u32; 2]) -> egui::TextureId {
+        if let Some(t) = &self.targets
+            && t.size == size
+        {
+            return t.texture_id;
+        }
+        let device = &render_state.device;
+        let make = |label: &str, format, samples, usage| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width: size[0],
+                    height: size[1],
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: samples,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let color = make(
+            "umr view color",
+            COLOR_FORMAT,
+            1,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+        );
+        let msaa = (self.sample_count > 1).then(|| {
+            make(
+                "umr view msaa",
+                COLOR_FORMAT,
+                self.sample_count,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            )
+        });
+        let depth = make(
+            "umr view depth",
+            DEPTH_FORMAT,
+            self.sample_count,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
+        let view = color.create_view(&wgpu::TextureViewDescriptor::default());
+        let mut egui_renderer = render_state.renderer.write();
+        let texture_id = match self.targets.take() {
+            Some(old) => {
+                egui_renderer.update_egui_texture_from_wgpu_texture(
+                    device,
+                    &view,
+                    wgpu::FilterMode::Linear,
+                    old.texture_id,
+                );
+                old.texture_id
+            }
+            None => egui_renderer.register_native_texture(device, &view, wgpu::FilterMode::Linear),
+        };
+        self.targets = Some(Targets {
+            size,
+            color,
+            msaa,
+            depth,
+            texture_id,
+        });
+        texture_id
+    }
+
+    /// Render the current frame into the view's target and return the egui texture to show.
+    pub fn render(
+        &mut self,
+        render_state: &RenderState,
+        state: &ViewerState,
+        size: [u32; 2],
+    ) -> Option<egui::TextureId> {
+        let episode = state.episode.as_ref()?;
+        let chunk = state.chunk.as_ref()?;
+        let device = &render_state.device;
+        let size = [size[0].clamp(1, 8192), size[1].clamp(1, 8192)];
+        if self.uploaded_episode != state.episode_revision
+            || self.uploaded_color_mode != state.color_mode
+        {
+            self.renderer.upload_cloud(
+                device,
+                &cloud_instances(episode, state.color_mode),
+                episode.points_per_frame(),
+            );
+            self.uploaded_episode = state.episode_revision;
+            self.uploaded_color_mode = state.color_mode;
+        }
+        if self.uploaded_overlay != state.overlay_revision {
+            let options = OverlayOptions {
+                ghost_ks: state.ghost_ks.clone(),
+                foreground_radius_m: state.foreground_radius_m,
+                grid: true,
+            };
+            self.renderer
+                .set_overlay(device, &overlay(episode, chunk, &options));
+            self.uploaded_overlay = state.overlay_revision;
+        }
+        let clip_from_world = match (
+            state.view,
+            state.recording_camera,
+            episode.camera_extrinsics(),
+            episode.camera_intrinsics(),
+        ) {
+            (ViewFrame::Ego, ..) => {
+                crate::render::camera::ego_clip_from_world(&chunk.world_from_ee, size[0], size[1])
+            }
+            (ViewFrame::World, true, Some(e), Some(k)) => {
+                recording_clip_from_world(e, k, size[0], size[1])
+            }
+            _ => state.camera.clip_from_world(size[0], size[1]),
+        };
+        self.renderer.prepare(
+            &render_state.queue,
+            &Globals::new(&clip_from_world, size[0], size[1], self.point_size_px),
+        );
+        let texture_id = self.ensure_targets(render_state, size);
+        let targets = self.targets.as_ref()?;
+        let resolve_view = targets
+            .color
+            .create_view(&wgpu::TextureViewDescriptor::default());
+        let msaa_view = targets
+            .msaa
+            .as_ref()
+            .map(|t| t.create_view(&wgpu::TextureViewDescriptor::default()));
+        let depth_view = targets
+            .depth
+            .create_view(&wgpu::TextureViewDescriptor::default());
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("umr view"),
+        });
+        {
+            let (view, resolve_target) = match &msaa_view {
+                Some(m) => (m, Some(&resolve_view)),
+                None => (&resolve_view, None),
+            };
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("umr view"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: BACKGROUND[0],
+                            g: BACKGROUND[1],
+                            b: BACKGROUND[2],
+                            a: 1.0,
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            self.renderer.paint(&mut pass, state.frame);
+        }
+        render_state.queue.submit([encoder.finish()]);
+        Some(texture_id)
+    }
+}
+
+/// Apply mouse input on the 3D view to the orbit camera: drag to orbit, right/middle drag or
+/// shift-drag to pan, scroll to zoom.
+pub fn handle_camera_input(response: &egui::Response, state: &mut ViewerState) {
+    let delta = response.drag_delta();
+    let pan = response.dragged_by(egui::PointerButton::Secondary)
+        || response.dragged_by(egui::PointerButton::Middle)
+        || response.ctx.input(|i| i.modifiers.shift);
+    if delta != egui::Vec2::ZERO {
+        state.recording_camera = false;
+        if pan {
+            let camera = &mut state.camera;
+            let forward = (camera.target - camera.eye()).normalize();
+            let right = forward.cross(&Vector3::z()).normalize();
+            let up = right.cross(&forward);
+            let scale = camera.distance_m * 0.002;
+            camera.target += (-right * f64::from(delta.x) + up * f64::from(delta.y)) * scale;
+        } else {
+            state
+                .camera
+                .rotate(-f64::from(delta.x) * 0.01, f64::from(delta.y) * 0.01);
+        }
+    }
+    if response.hovered() {
+        let scroll = response.ctx.input(|i| i.smooth_scroll_delta.y);
+        if scroll != 0.0 {
+            state.recording_camera = false;
+            state.camera.zoom((-f64::from(scroll) * 0.002).exp());
+        }
+    }
+}
