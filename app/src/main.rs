@@ -73,10 +73,11 @@ enum Command {
     /// Render the 3D view of one frame offscreen to a PNG (no window or display needed).
     Render {
         /// Episode NPZ.
-        file: PathBuf,
+        #[arg(required_unless_present = "bench")]
+        file: Option<PathBuf>,
         /// Frame t (0-based).
-        #[arg(long)]
-        frame: usize,
+        #[arg(long, required_unless_present = "bench")]
+        frame: Option<usize>,
         /// Horizon H (≥ 1).
         #[arg(long, default_value_t = DEFAULT_HORIZON)]
         horizon: usize,
@@ -92,9 +93,15 @@ enum Command {
         /// Splat diameter in pixels.
         #[arg(long, default_value_t = 3.0)]
         point_size: f32,
+        /// Offsets k of the World Flow ghosts, comma-separated, or `none`.
+        #[arg(long, default_value = "16,32")]
+        ghosts: String,
         /// Output PNG.
+        #[arg(long, required_unless_present = "bench")]
+        out: Option<PathBuf>,
+        /// Measure frame times (10 k, 100 k, 1 M points) and scrubbing CPU time instead.
         #[arg(long)]
-        out: PathBuf,
+        bench: bool,
     },
     /// Validate and rewrite an episode (atomic; never over the input).
     Convert {
@@ -142,6 +149,12 @@ fn run(cli: Cli) -> Result<String> {
             json,
         }) => commands::flow::render(&commands::flow_report(&file, frame, horizon)?, json)?,
         Some(Command::Render {
+            bench: true, size, ..
+        }) => {
+            let (width, height) = commands::render::parse_size(&size)?;
+            commands::render::bench(width, height)?
+        }
+        Some(Command::Render {
             file,
             frame,
             horizon,
@@ -149,9 +162,14 @@ fn run(cli: Cli) -> Result<String> {
             camera,
             size,
             point_size,
+            ghosts,
             out,
+            ..
         }) => {
             let (width, height) = commands::render::parse_size(&size)?;
+            let (Some(file), Some(frame), Some(out)) = (file, frame, out) else {
+                anyhow::bail!("render needs FILE, --frame and --out (or --bench)");
+            };
             let request = RenderRequest {
                 frame,
                 horizon,
@@ -167,7 +185,10 @@ fn run(cli: Cli) -> Result<String> {
                 height,
                 point_size_px: point_size,
                 color_mode: ColorMode::Rgb,
-                overlay: OverlayOptions::default(),
+                overlay: OverlayOptions {
+                    ghost_ks: commands::render::parse_ghosts(&ghosts)?,
+                    ..OverlayOptions::default()
+                },
             };
             commands::render::render(&file, &out, &request)?
         }

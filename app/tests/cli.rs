@@ -254,6 +254,8 @@ fn render_draws_the_end_effector_marker_and_the_cube_where_they_project() {
         "recording",
         "--point-size",
         "6",
+        "--ghosts",
+        "none",
         "--out",
         out.to_str().unwrap(),
     ]);
@@ -282,7 +284,10 @@ fn render_draws_the_end_effector_marker_and_the_cube_where_they_project() {
         height,
         point_size_px: 6.0,
         color_mode: ColorMode::Rgb,
-        overlay: OverlayOptions::default(),
+        overlay: OverlayOptions {
+            ghost_ks: Vec::new(),
+            ..OverlayOptions::default()
+        },
     };
     let clip_from_world = request_clip_from_world(&episode, &request);
     let ee = episode.world_from_ee()[frame] * Point3::origin();
@@ -349,4 +354,53 @@ fn render_rejects_bad_requests_with_one_line() {
         "--size",
     );
     assert!(!Path::new("/tmp/never.png").exists());
+}
+
+#[test]
+fn ego_view_keeps_the_end_effector_in_place_while_the_world_moves() {
+    let dir = temp_dir("ego");
+    let sample = sample();
+    let mut images = Vec::new();
+    for frame in ["40", "120"] {
+        let out = dir.join(format!("ego_{frame}.png"));
+        let status = umr(&[
+            "render",
+            sample.to_str().unwrap(),
+            "--frame",
+            frame,
+            "--view",
+            "ego",
+            "--size",
+            "200x150",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            status.status.success(),
+            "{}",
+            String::from_utf8_lossy(&status.stderr)
+        );
+        images.push(decode_png(&out));
+    }
+    // The ego camera is fixed in E_t, so the end-effector projects to the same pixel in both.
+    let episode = umr_core::episode::read_npz_file(&sample).unwrap();
+    let clip = umr_app::render::camera::ego_clip_from_world(&episode.world_from_ee()[40], 200, 150);
+    let ee = episode.world_from_ee()[40] * nalgebra::Point3::origin();
+    let (c, r) = umr_app::render::camera::project_to_pixel(&clip, &ee, 200, 150).unwrap();
+    for (width, _, rgba) in &images {
+        let i = ((r.round() as usize) * *width as usize + c.round() as usize) * 4;
+        assert_eq!(
+            &rgba[i..i + 3],
+            &umr_app::render::scene::EE_MARKER_COLOR[..3]
+        );
+    }
+    // ... while the rest of the picture changes.
+    let differing = images[0]
+        .2
+        .chunks_exact(4)
+        .zip(images[1].2.chunks_exact(4))
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(differing > 1000, "only {differing} pixels differ");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -100,3 +100,91 @@ fn a_bad_file_shows_an_error_and_keeps_the_episode() {
         8
     );
 }
+
+#[test]
+fn hovering_picks_the_point_under_the_pointer() {
+    use umr_app::render::camera::project_to_pixel;
+    use umr_app::viewer::view3d::{pick_point, view_clip_from_world};
+    let mut state = ViewerState::default();
+    assert!(state.open_path(&umr_app::sample::sample_path()));
+    state.set_frame(50);
+    let size = [800, 600];
+    let clip = view_clip_from_world(&state, size);
+    let episode = state.episode.clone().unwrap();
+    let target = episode.frame_points(50)[123];
+    let world = nalgebra::Point3::new(
+        f64::from(target[0]),
+        f64::from(target[1]),
+        f64::from(target[2]),
+    );
+    let (c, r) = project_to_pixel(&clip, &world, size[0], size[1]).unwrap();
+    let (i, p) = pick_point(&state, size, [c, r], 8.0).unwrap();
+    // The picked point projects onto the same pixel (it is 123 or one drawn at the same place).
+    let picked = nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+    let (pc, pr) = project_to_pixel(&clip, &picked, size[0], size[1]).unwrap();
+    assert!(
+        (pc - c).hypot(pr - r) < 1e-6 || i == 123,
+        "picked {i} at ({pc}, {pr}) for ({c}, {r})"
+    );
+    // Far from every point there is nothing to pick.
+    assert!(pick_point(&state, size, [-500.0, -500.0], 8.0).is_none());
+}
+
+#[test]
+fn world_flow_ghosts_land_on_the_recorded_future_of_a_held_object() {
+    use umr_app::render::scene::{FLOW_COLOR, FUTURE_COLOR, OverlayOptions, overlay};
+    let mut state = ViewerState::default();
+    assert!(state.open_path(&umr_app::sample::sample_path()));
+    // The frame inside a grasp where the end-effector travels furthest over k = 16.
+    let episode = state.episode.clone().unwrap();
+    let (g, poses) = (episode.gripper(), episode.world_from_ee());
+    let frame = (0..episode.frames() - 16)
+        .filter(|&t| g[t] >= 0.5 && g[t + 16] >= 0.5)
+        .max_by(|&a, &b| {
+            let d =
+                |t: usize| (poses[t + 16].translation.vector - poses[t].translation.vector).norm();
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap();
+    state.set_frame(frame);
+    let chunk = state.chunk.clone().unwrap();
+    let options = OverlayOptions {
+        ghost_ks: vec![16],
+        foreground_radius_m: 0.1,
+        grid: false,
+    };
+    let overlay = overlay(&episode, &chunk, &options);
+    let centroid = |color: [u8; 4]| {
+        let pts: Vec<_> = overlay.ghosts.iter().filter(|g| g.color == color).collect();
+        assert!(!pts.is_empty());
+        let n = pts.len() as f64;
+        let s = pts.iter().fold([0.0; 3], |a, g| {
+            [
+                a[0] + f64::from(g.position[0]),
+                a[1] + f64::from(g.position[1]),
+                a[2] + f64::from(g.position[2]),
+            ]
+        });
+        nalgebra::Vector3::new(s[0] / n, s[1] / n, s[2] / n)
+    };
+    let ghost = centroid(FLOW_COLOR);
+    let future = centroid(FUTURE_COLOR);
+    let start: nalgebra::Vector3<f64> = {
+        let pts = episode.frame_points(frame);
+        let fg = umr_app::render::scene::foreground_indices(&episode, frame, 0.1);
+        fg.iter().fold(nalgebra::Vector3::zeros(), |a, &i| {
+            a + nalgebra::Vector3::new(
+                f64::from(pts[i][0]),
+                f64::from(pts[i][1]),
+                f64::from(pts[i][2]),
+            )
+        }) / fg.len() as f64
+    };
+    // The object moved, and World Flow predicts where to: closer to the future than to the start.
+    let moved = (future - start).norm();
+    assert!(moved > 0.01, "the held object barely moved ({moved} m)");
+    assert!(
+        (ghost - future).norm() < 0.5 * moved,
+        "ghost {ghost:?} vs future {future:?} (moved {moved} m)"
+    );
+}

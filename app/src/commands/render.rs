@@ -7,6 +7,7 @@ use umr_core::episode::read_npz_file;
 
 use crate::AppError;
 use crate::render::offscreen::{HeadlessGpu, RenderRequest, render_image, write_png};
+use std::fmt::Write as _;
 
 /// Parse `WxH` (e.g. `640x480`).
 pub fn parse_size(text: &str) -> Result<(u32, u32), AppError> {
@@ -24,6 +25,22 @@ pub fn parse_size(text: &str) -> Result<(u32, u32), AppError> {
         return Err(bad());
     }
     Ok((w, h))
+}
+
+/// Parse `--ghosts`: comma-separated offsets k ≥ 1, or `none`.
+pub fn parse_ghosts(text: &str) -> Result<Vec<usize>, AppError> {
+    let text = text.trim();
+    if text.is_empty() || text.eq_ignore_ascii_case("none") {
+        return Ok(Vec::new());
+    }
+    text.split(',')
+        .map(|part| match part.trim().parse::<usize>() {
+            Ok(k) if k >= 1 => Ok(k),
+            _ => Err(AppError::InvalidArgument(format!(
+                "--ghosts `{text}`: expected offsets k >= 1 such as 16,32, or none"
+            ))),
+        })
+        .collect()
 }
 
 /// Render `request` of the episode at `input` into the PNG `output`; returns a report line.
@@ -49,4 +66,22 @@ pub fn render(input: &Path, output: &Path, request: &RenderRequest) -> Result<St
         request.frame,
         gpu.adapter
     ))
+}
+
+/// `umr render --bench`: the table of [`crate::render::bench::run`] on the adapter present.
+pub fn bench(width: u32, height: u32) -> Result<String, AppError> {
+    let gpu = HeadlessGpu::new()?;
+    let rows = crate::render::bench::run(&gpu, width, height, 20)?;
+    let mut out = format!("adapter: {} (MSAA x{})\n", gpu.adapter, gpu.sample_count());
+    for row in rows {
+        let fps = 1.0 / row.median.as_secs_f64().max(1e-9);
+        let _ = writeln!(
+            out,
+            "{:<58} median {:>9.3} ms  min {:>9.3} ms  ({fps:.1} /s)",
+            row.label,
+            row.median.as_secs_f64() * 1e3,
+            row.min.as_secs_f64() * 1e3
+        );
+    }
+    Ok(out)
 }

@@ -103,9 +103,10 @@ pub fn clip_from_opencv_camera(k: &Matrix3<f64>, width: u32, height: u32) -> Mat
     let (w0, h0) = ((2.0 * k[(0, 2)]).max(1.0), (2.0 * k[(1, 2)]).max(1.0));
     let s = (w / w0).min(h / h0);
     let (fx, fy) = (k[(0, 0)] * s, k[(1, 1)] * s);
+    // Pixel centres sit at integers, so edges are at −½: scale about the image corner.
     let (cx, cy) = (
-        k[(0, 2)] * s + 0.5 * (w - w0 * s),
-        k[(1, 2)] * s + 0.5 * (h - h0 * s),
+        s * (k[(0, 2)] + 0.5) - 0.5 + 0.5 * (w - w0 * s),
+        s * (k[(1, 2)] + 0.5) - 0.5 + 0.5 * (h - h0 * s),
     );
     let a = FAR_M / (FAR_M - NEAR_M);
     Matrix4::new(
@@ -178,4 +179,72 @@ pub fn project_to_pixel(
         (x + 1.0) * 0.5 * f64::from(width) - 0.5,
         (1.0 - y) * 0.5 * f64::from(height) - 0.5,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Matrix3, Matrix4, Point3, Vector3};
+
+    use super::{OrbitCamera, project_to_pixel, recording_clip_from_world};
+
+    #[test]
+    fn recording_camera_projects_like_the_pinhole_model() {
+        let k = Matrix3::new(193.0, 0.0, 80.0, 0.0, 190.0, 80.0, 0.0, 0.0, 1.0);
+        // world_from_camera: camera at (0.5, 0, 1.3) looking down the world −z.
+        let world_from_camera = Matrix4::new(
+            1.0, 0.0, 0.0, 0.5, //
+            0.0, -1.0, 0.0, 0.0, //
+            0.0, 0.0, -1.0, 1.3, //
+            0.0, 0.0, 0.0, 1.0,
+        );
+        let clip = recording_clip_from_world(&world_from_camera, &k, 160, 160);
+        for p in [
+            Point3::new(0.5, 0.0, 0.8),
+            Point3::new(0.6, -0.1, 0.9),
+            Point3::new(0.3, 0.2, 0.7),
+        ] {
+            let cam = world_from_camera.try_inverse().unwrap() * p.to_homogeneous();
+            let (u, v) = (193.0 * cam.x / cam.z + 80.0, 190.0 * cam.y / cam.z + 80.0);
+            let (c, r) = project_to_pixel(&clip, &p, 160, 160).unwrap();
+            assert!(
+                (c - u).abs() < 1e-9 && (r - v).abs() < 1e-9,
+                "({c}, {r}) vs ({u}, {v})"
+            );
+            // At twice the size, pixel coordinates scale about the pixel-centre convention.
+            let (c2, r2) = project_to_pixel(
+                &recording_clip_from_world(&world_from_camera, &k, 320, 320),
+                &p,
+                320,
+                320,
+            )
+            .unwrap();
+            assert!(
+                (c2 - (2.0 * (u + 0.5) - 0.5)).abs() < 1e-9
+                    && (r2 - (2.0 * (v + 0.5) - 0.5)).abs() < 1e-9
+            );
+        }
+        // Behind the camera there is no pixel.
+        assert!(project_to_pixel(&clip, &Point3::new(0.5, 0.0, 2.0), 160, 160).is_none());
+    }
+
+    #[test]
+    fn orbit_camera_sees_its_target_at_the_centre() {
+        let mut camera = OrbitCamera::framing([-1.0, -1.0, 0.0], [1.0, 1.0, 1.0]);
+        camera.rotate(0.7, -0.2);
+        camera.zoom(1.5);
+        let (c, r) =
+            project_to_pixel(&camera.clip_from_world(640, 480), &camera.target, 640, 480).unwrap();
+        assert!(
+            (c - 319.5).abs() < 1e-6 && (r - 239.5).abs() < 1e-6,
+            "({c}, {r})"
+        );
+        // Pitch is clamped short of the pole, so the view never degenerates.
+        camera.rotate(0.0, 10.0);
+        assert!(camera.pitch_rad < 89.5f64.to_radians());
+        let eye = camera.eye();
+        assert!(
+            (eye - camera.target).norm() > 0.0
+                && (eye - camera.target).cross(&Vector3::z()).norm() > 0.0
+        );
+    }
 }

@@ -1,6 +1,7 @@
 //! The 3D view: cameras, the per-frame scene (point clouds, Ego Trajectory, World Flow ghosts,
 //! end-effector marker), its wgpu pipelines, and headless offscreen rendering (`umr render`).
 
+pub mod bench;
 pub mod camera;
 pub mod gpu;
 pub mod offscreen;

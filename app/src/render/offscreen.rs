@@ -176,6 +176,14 @@ impl HeadlessGpu {
     }
 }
 
+impl HeadlessGpu {
+    /// MSAA samples used for targets (4 where the adapter allows, else 1).
+    #[must_use]
+    pub fn sample_count(&self) -> u32 {
+        self.sample_count
+    }
+}
+
 /// `clip_from_world` of a request.
 #[must_use]
 pub fn request_clip_from_world(episode: &Episode, request: &RenderRequest) -> Matrix4<f64> {

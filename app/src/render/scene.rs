@@ -1,7 +1,8 @@
 //! What the 3D view draws for one frame, built on the CPU from an episode and its UMR chunk:
 //! the ground grid, the Ego Trajectory (polyline and triads placed in the world by `C`), the
-//! World Flow ghosts (end-effector triads `Δ^W T_k · C` and foreground points `Δ^W T_k · p`),
-//! the recorded end-effector path and the end-effector marker.
+//! World Flow ghosts (end-effector triads `Δ^W T_k · C` and foreground points `Δ^W T_k · p`,
+//! next to the recorded foreground of frame t+k), the recorded end-effector path and the
+//! end-effector marker.
 
 use bytemuck::{Pod, Zeroable};
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -34,6 +35,8 @@ pub const EE_MARKER_COLOR: [u8; 4] = [255, 0, 255, 255];
 pub const EGO_COLOR: [u8; 4] = [40, 220, 255, 255];
 /// Colour of World Flow ghosts.
 pub const FLOW_COLOR: [u8; 4] = [255, 150, 30, 255];
+/// Colour of the true future foreground at t+k, drawn next to the World Flow ghosts.
+pub const FUTURE_COLOR: [u8; 4] = [90, 230, 120, 255];
 /// Colour of the recorded end-effector path.
 pub const PATH_COLOR: [u8; 4] = [120, 120, 200, 255];
 /// Colour of the ground grid.
@@ -284,6 +287,15 @@ pub fn overlay(episode: &Episode, chunk: &UmrChunk, options: &OverlayOptions) ->
             out.ghosts.push(PointInstance {
                 position: [q.x as f32, q.y as f32, q.z as f32],
                 color: FLOW_COLOR,
+            });
+        }
+        // The recorded future: the foreground of frame t+k where it really is.
+        let future = (chunk.frame + k).min(episode.frames().saturating_sub(1));
+        let future_points = episode.frame_points(future);
+        for i in foreground_indices(episode, future, options.foreground_radius_m) {
+            out.ghosts.push(PointInstance {
+                position: future_points[i],
+                color: FUTURE_COLOR,
             });
         }
     }

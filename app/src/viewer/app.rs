@@ -11,7 +11,7 @@ use umr_core::episode::summary::GripperEventKind;
 use umr_core::geometry::se3::rotation_distance_rad;
 
 use super::state::ViewerState;
-use super::view3d::{View3d, handle_camera_input};
+use super::view3d::{View3d, handle_camera_input, handle_camera_keys, pick_point};
 use crate::render::camera::OrbitCamera;
 use crate::render::offscreen::ViewFrame;
 use crate::render::scene::ColorMode;
@@ -69,6 +69,7 @@ impl ViewerApp {
             )
         });
         if !typing {
+            handle_camera_keys(ctx, &mut self.state);
             if space {
                 self.state.playing = !self.state.playing;
             }
@@ -412,6 +413,29 @@ impl ViewerApp {
         let size = ui.available_size();
         let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
         handle_camera_input(&response, &mut self.state);
+        let ppp = ui.ctx().pixels_per_point();
+        let px = [
+            (rect.width() * ppp).round() as u32,
+            (rect.height() * ppp).round() as u32,
+        ];
+        if let Some(pointer) = response.hover_pos() {
+            let local = (pointer - rect.min) * ppp;
+            let hit = pick_point(
+                &self.state,
+                px,
+                [f64::from(local.x), f64::from(local.y)],
+                8.0,
+            );
+            if let (Some((i, p)), Some(chunk)) = (hit, &self.state.chunk) {
+                let world =
+                    nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+                let in_ee = chunk.world_from_ee.inverse() * world;
+                response.clone().on_hover_text_at_pointer(format!(
+                    "point {i}\nW:   [{:+.4}, {:+.4}, {:+.4}] m\nE_t: [{:+.4}, {:+.4}, {:+.4}] m",
+                    world.x, world.y, world.z, in_ee.x, in_ee.y, in_ee.z
+                ));
+            }
+        }
         let Some(render_state) = render_state else {
             ui.painter().text(
                 rect.center(),
@@ -423,11 +447,6 @@ impl ViewerApp {
             return;
         };
         let view = self.view3d.get_or_insert_with(|| View3d::new(render_state));
-        let ppp = ui.ctx().pixels_per_point();
-        let px = [
-            (rect.width() * ppp).round() as u32,
-            (rect.height() * ppp).round() as u32,
-        ];
         if px[0] == 0 || px[1] == 0 {
             return;
         }

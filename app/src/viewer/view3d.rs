@@ -155,20 +155,7 @@ impl View3d {
                 .set_overlay(device, &overlay(episode, chunk, &options));
             self.uploaded_overlay = state.overlay_revision;
         }
-        let clip_from_world = match (
-            state.view,
-            state.recording_camera,
-            episode.camera_extrinsics(),
-            episode.camera_intrinsics(),
-        ) {
-            (ViewFrame::Ego, ..) => {
-                crate::render::camera::ego_clip_from_world(&chunk.world_from_ee, size[0], size[1])
-            }
-            (ViewFrame::World, true, Some(e), Some(k)) => {
-                recording_clip_from_world(e, k, size[0], size[1])
-            }
-            _ => state.camera.clip_from_world(size[0], size[1]),
-        };
+        let clip_from_world = view_clip_from_world(state, size);
         self.renderer.prepare(
             &render_state.queue,
             &Globals::new(&clip_from_world, size[0], size[1], self.point_size_px),
@@ -225,6 +212,77 @@ impl View3d {
         }
         render_state.queue.submit([encoder.finish()]);
         Some(texture_id)
+    }
+}
+
+/// `clip_from_world` of the viewer's current camera for a target of `size` pixels.
+#[must_use]
+pub fn view_clip_from_world(state: &ViewerState, size: [u32; 2]) -> nalgebra::Matrix4<f64> {
+    let episode = state.episode.as_ref();
+    let recording = episode.and_then(|e| e.camera_extrinsics().zip(e.camera_intrinsics()));
+    match (
+        state.view,
+        state.chunk.as_ref(),
+        state.recording_camera,
+        recording,
+    ) {
+        (ViewFrame::Ego, Some(chunk), ..) => {
+            crate::render::camera::ego_clip_from_world(&chunk.world_from_ee, size[0], size[1])
+        }
+        (ViewFrame::World, _, true, Some((e, k))) => {
+            recording_clip_from_world(e, k, size[0], size[1])
+        }
+        _ => state.camera.clip_from_world(size[0], size[1]),
+    }
+}
+
+/// The point of the current frame nearest to `pointer_px` (within `radius_px`) in a view of
+/// `size` pixels: its index and world position.
+#[must_use]
+pub fn pick_point(
+    state: &ViewerState,
+    size: [u32; 2],
+    pointer_px: [f64; 2],
+    radius_px: f64,
+) -> Option<(usize, [f32; 3])> {
+    let episode = state.episode.as_ref()?;
+    let clip = view_clip_from_world(state, size);
+    let mut best: Option<(f64, usize)> = None;
+    for (i, p) in episode.frame_points(state.frame).iter().enumerate() {
+        let world = nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+        if let Some((c, r)) =
+            crate::render::camera::project_to_pixel(&clip, &world, size[0], size[1])
+        {
+            let d = (c - pointer_px[0]).hypot(r - pointer_px[1]);
+            if d <= radius_px && best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, i));
+            }
+        }
+    }
+    best.map(|(_, i)| (i, episode.frame_points(state.frame)[i]))
+}
+
+/// Keyboard camera control: A/D orbit, W/S tilt, Q/E zoom.
+pub fn handle_camera_keys(ctx: &egui::Context, state: &mut ViewerState) {
+    let (a, d, w, s, q, e) = ctx.input(|i| {
+        (
+            i.key_down(egui::Key::A),
+            i.key_down(egui::Key::D),
+            i.key_down(egui::Key::W),
+            i.key_down(egui::Key::S),
+            i.key_down(egui::Key::Q),
+            i.key_down(egui::Key::E),
+        )
+    });
+    let step = 0.03;
+    let yaw = f64::from(u8::from(d)) - f64::from(u8::from(a));
+    let pitch = f64::from(u8::from(w)) - f64::from(u8::from(s));
+    let zoom = f64::from(u8::from(e)) - f64::from(u8::from(q));
+    if yaw != 0.0 || pitch != 0.0 || zoom != 0.0 {
+        state.recording_camera = false;
+        state.camera.rotate(yaw * step, pitch * step);
+        state.camera.zoom((zoom * step).exp());
+        ctx.request_repaint();
     }
 }
 
