@@ -8,7 +8,7 @@ use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 use umr_app::commands::{self, ConvertOptions};
 use umr_app::render::offscreen::{CameraChoice, RenderRequest, ViewFrame};
-use umr_app::render::scene::{ColorMode, OverlayOptions};
+use umr_app::render::scene::{ColorMode, LayerColoring, OverlayOptions};
 use umr_app::sample::sample_path;
 use umr_app::viewer::ViewerState;
 use umr_app::viewer::app::run_native;
@@ -33,6 +33,13 @@ enum CompressionArg {
 enum ViewArg {
     World,
     Ego,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum ColorArg {
+    Rgb,
+    Height,
+    Layer,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -93,6 +100,12 @@ enum Command {
         /// Splat diameter in pixels.
         #[arg(long, default_value_t = 3.0)]
         point_size: f32,
+        /// Point colouring (`layer`: labels, or foreground scores at --threshold).
+        #[arg(long, value_enum, default_value = "rgb")]
+        color: ColorArg,
+        /// Score threshold of float layers in `--color layer`.
+        #[arg(long, default_value_t = 0.5)]
+        threshold: f64,
         /// Offsets k of the World Flow ghosts, comma-separated, or `none`.
         #[arg(long, default_value = "16,32")]
         ghosts: String,
@@ -163,6 +176,8 @@ fn run(cli: Cli) -> Result<String> {
             size,
             point_size,
             ghosts,
+            color,
+            threshold,
             out,
             ..
         }) => {
@@ -184,7 +199,15 @@ fn run(cli: Cli) -> Result<String> {
                 width,
                 height,
                 point_size_px: point_size,
-                color_mode: ColorMode::Rgb,
+                color_mode: match color {
+                    ColorArg::Rgb => ColorMode::Rgb,
+                    ColorArg::Height => ColorMode::Height,
+                    ColorArg::Layer => ColorMode::Layer,
+                },
+                layer: LayerColoring {
+                    name: None,
+                    threshold,
+                },
                 overlay: OverlayOptions {
                     ghost_ks: commands::render::parse_ghosts(&ghosts)?,
                     ..OverlayOptions::default()

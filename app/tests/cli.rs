@@ -284,6 +284,7 @@ fn render_draws_the_end_effector_marker_and_the_cube_where_they_project() {
         height,
         point_size_px: 6.0,
         color_mode: ColorMode::Rgb,
+        layer: umr_app::render::scene::LayerColoring::default(),
         overlay: OverlayOptions {
             ghost_ks: Vec::new(),
             ..OverlayOptions::default()

@@ -188,3 +188,26 @@ fn world_flow_ghosts_land_on_the_recorded_future_of_a_held_object() {
         "ghost {ghost:?} vs future {future:?} (moved {moved} m)"
     );
 }
+
+#[test]
+fn layer_colouring_offers_the_labels_layer_and_a_threshold() {
+    let mut harness = harness();
+    harness.run();
+    harness.get_by_label("Layer").click();
+    harness.run();
+    assert_eq!(
+        harness.state().state.color_mode,
+        umr_app::render::scene::ColorMode::Layer
+    );
+    assert!(
+        harness
+            .query_all_by_label_contains("score threshold")
+            .next()
+            .is_some()
+    );
+    harness.get_by_label("layer");
+    let state = &harness.state().state;
+    let episode = state.episode.as_ref().unwrap();
+    let layer = umr_app::render::scene::coloring_layer(episode, &state.layer_coloring).unwrap();
+    assert_eq!(layer.name, "labels");
+}

@@ -11,7 +11,7 @@ use umr_core::geometry::UmrChunk;
 
 use super::camera::{OrbitCamera, ego_clip_from_world, recording_clip_from_world};
 use super::gpu::{DEPTH_FORMAT, Globals, SceneRenderer};
-use super::scene::{ColorMode, OverlayOptions, cloud_instances, overlay};
+use super::scene::{ColorMode, LayerColoring, OverlayOptions, cloud_instances, overlay};
 
 /// Colour format of offscreen images (bytes as written to PNG).
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -78,6 +78,8 @@ pub struct RenderRequest {
     pub point_size_px: f32,
     /// Point colouring.
     pub color_mode: ColorMode,
+    /// Layer and threshold of [`ColorMode::Layer`].
+    pub layer: LayerColoring,
     /// Overlay content.
     pub overlay: OverlayOptions,
 }
@@ -239,9 +241,13 @@ pub fn render_image(
     let mut renderer = SceneRenderer::new(&gpu.device, COLOR_FORMAT, gpu.sample_count);
     // Headless renders need one frame only; the viewer uploads all frames once.
     let n = episode.points_per_frame();
-    let all = cloud_instances(episode, request.color_mode);
-    let frame_cloud = &all[request.frame * n..(request.frame + 1) * n];
-    renderer.upload_cloud(&gpu.device, frame_cloud, n);
+    let cloud = cloud_instances(
+        episode,
+        request.color_mode,
+        &request.layer,
+        request.frame..request.frame + 1,
+    );
+    renderer.upload_cloud(&gpu.device, &cloud, n);
     renderer.set_overlay(&gpu.device, &overlay(episode, &chunk, &request.overlay));
     let clip_from_world = request_clip_from_world(episode, request);
     renderer.prepare(

@@ -125,33 +125,82 @@ pub fn label_color(id: f64) -> [u8; 4] {
     PALETTE[index]
 }
 
-/// Every frame's points as splat instances, frame-major (uploaded to the GPU once).
+/// Which per-point layer colours the cloud in [`ColorMode::Layer`], and the threshold for float
+/// layers (scores at or above it are highlighted).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LayerColoring {
+    /// Layer name; `None` picks `labels`, then `foreground`, then the first per-point layer.
+    pub name: Option<String>,
+    /// Threshold for float layers.
+    pub threshold: f64,
+}
+
+impl Default for LayerColoring {
+    fn default() -> Self {
+        Self {
+            name: None,
+            threshold: 0.5,
+        }
+    }
+}
+
+/// The per-point layer [`ColorMode::Layer`] uses.
 #[must_use]
-pub fn cloud_instances(episode: &Episode, mode: ColorMode) -> Vec<PointInstance> {
-    let summary_lo = episode
+pub fn coloring_layer<'a>(
+    episode: &'a Episode,
+    coloring: &LayerColoring,
+) -> Option<&'a umr_core::episode::Layer> {
+    let per_point = |l: &&umr_core::episode::Layer| l.kind() == umr_core::episode::LayerKind::Point;
+    coloring
+        .name
+        .as_deref()
+        .and_then(|n| episode.layer(n))
+        .filter(per_point)
+        .or_else(|| episode.layer("labels").filter(per_point))
+        .or_else(|| episode.layer("foreground").filter(per_point))
+        .or_else(|| episode.layers().iter().find(per_point))
+}
+
+/// The points of `frames` as splat instances, frame-major (the viewer uploads all frames once).
+#[must_use]
+pub fn cloud_instances(
+    episode: &Episode,
+    mode: ColorMode,
+    coloring: &LayerColoring,
+    frames: std::ops::Range<usize>,
+) -> Vec<PointInstance> {
+    use umr_core::episode::npy::ArrayData;
+    let (lo, hi) = episode
         .points()
         .iter()
-        .map(|p| p[2])
-        .fold(f32::INFINITY, f32::min);
-    let summary_hi = episode
-        .points()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p[2]), hi.max(p[2]))
+        });
+    let layer = coloring_layer(episode, coloring);
+    let float_layer = layer.is_some_and(|l| {
+        matches!(
+            l.array.data,
+            ArrayData::F16(_) | ArrayData::F32(_) | ArrayData::F64(_)
+        )
+    });
+    let n = episode.points_per_frame();
+    let range = frames.start.min(episode.frames()) * n..frames.end.min(episode.frames()) * n;
+    let points = &episode.points()[range.clone()];
+    points
         .iter()
-        .map(|p| p[2])
-        .fold(f32::NEG_INFINITY, f32::max);
-    let layer = episode
-        .layer("labels")
-        .or_else(|| episode.layer("foreground"));
-    episode
-        .points()
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
+        .zip(range)
+        .map(|(p, i)| {
             let color = match (mode, episode.colors(), layer) {
                 (ColorMode::Rgb, Some(c), _) => [c[i][0], c[i][1], c[i][2], 255],
                 (ColorMode::Layer, _, Some(l)) => {
-                    label_color(l.array.data.get_f64(i).unwrap_or(0.0))
+                    let v = l.array.data.get_f64(i).unwrap_or(0.0);
+                    match (float_layer, v >= coloring.threshold) {
+                        (false, _) => label_color(v),
+                        (true, true) => FLOW_COLOR,
+                        (true, false) => [90, 90, 90, 255],
+                    }
                 }
-                _ => height_color(p[2], summary_lo, summary_hi),
+                _ => height_color(p[2], lo, hi),
             };
             PointInstance {
                 position: *p,

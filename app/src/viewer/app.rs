@@ -175,6 +175,7 @@ impl ViewerApp {
             ui.selectable_value(&mut state.color_mode, ColorMode::Height, "Height");
             ui.selectable_value(&mut state.color_mode, ColorMode::Layer, "Layer");
         });
+        Self::layer_coloring_ui(state, ui);
         Self::camera_buttons_ui(state, ui);
         if let Some(view) = &mut self.view3d {
             ui.add(egui::Slider::new(&mut view.point_size_px, 1.0..=12.0).text("point size px"));
@@ -239,6 +240,37 @@ impl ViewerApp {
                     t.x, t.y, t.z
                 ));
             }
+        }
+    }
+
+    fn layer_coloring_ui(state: &mut ViewerState, ui: &mut egui::Ui) {
+        if state.color_mode == ColorMode::Layer
+            && let Some(episode) = state.episode.clone()
+        {
+            let names: Vec<String> = episode
+                .layers()
+                .iter()
+                .filter(|l| l.kind() == umr_core::episode::LayerKind::Point)
+                .map(|l| l.name.clone())
+                .collect();
+            let current = crate::render::scene::coloring_layer(&episode, &state.layer_coloring)
+                .map(|l| l.name.clone());
+            egui::ComboBox::from_label("layer")
+                .selected_text(current.clone().unwrap_or_else(|| "none".into()))
+                .show_ui(ui, |ui| {
+                    for name in names {
+                        if ui
+                            .selectable_label(current.as_deref() == Some(name.as_str()), &name)
+                            .clicked()
+                        {
+                            state.layer_coloring.name = Some(name);
+                        }
+                    }
+                });
+            ui.add(
+                egui::Slider::new(&mut state.layer_coloring.threshold, 0.0..=1.0)
+                    .text("score threshold"),
+            );
         }
     }
 

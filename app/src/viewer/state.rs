@@ -13,7 +13,7 @@ use umr_core::geometry::{PoseDistance, UmrChunk};
 
 use crate::render::camera::OrbitCamera;
 use crate::render::offscreen::ViewFrame;
-use crate::render::scene::ColorMode;
+use crate::render::scene::{ColorMode, LayerColoring};
 
 /// How many recent files are remembered.
 pub const RECENT_FILES: usize = 8;
@@ -41,6 +41,8 @@ pub struct ViewerState {
     pub view: ViewFrame,
     /// Point colouring.
     pub color_mode: ColorMode,
+    /// Layer and threshold of the layer colouring.
+    pub layer_coloring: LayerColoring,
     /// Offsets k at which World Flow ghosts are drawn.
     pub ghost_ks: Vec<usize>,
     /// Foreground radius around the end-effector (m) when the file has no layer.
@@ -78,6 +80,7 @@ impl Default for ViewerState {
             speed: 1.0,
             view: ViewFrame::World,
             color_mode: ColorMode::Rgb,
+            layer_coloring: LayerColoring::default(),
             ghost_ks: vec![16, 32],
             foreground_radius_m: 0.1,
             residual_tolerance: DEFAULT_RESIDUAL_TOLERANCE,

@@ -28,6 +28,7 @@ pub struct View3d {
     uploaded_episode: u64,
     uploaded_overlay: u64,
     uploaded_color_mode: crate::render::scene::ColorMode,
+    uploaded_coloring: crate::render::scene::LayerColoring,
     /// Splat diameter (px).
     pub point_size_px: f32,
 }
@@ -52,6 +53,7 @@ impl View3d {
             uploaded_episode: u64::MAX,
             uploaded_overlay: u64::MAX,
             uploaded_color_mode: crate::render::scene::ColorMode::Rgb,
+            uploaded_coloring: crate::render::scene::LayerColoring::default(),
             point_size_px: 3.0,
         }
     }
@@ -139,11 +141,17 @@ impl View3d {
         {
             self.renderer.upload_cloud(
                 device,
-                &cloud_instances(episode, state.color_mode),
+                &cloud_instances(
+                    episode,
+                    state.color_mode,
+                    &state.layer_coloring,
+                    0..episode.frames(),
+                ),
                 episode.points_per_frame(),
             );
             self.uploaded_episode = state.episode_revision;
             self.uploaded_color_mode = state.color_mode;
+            self.uploaded_coloring = state.layer_coloring.clone();
         }
         if self.uploaded_overlay != state.overlay_revision {
             let options = OverlayOptions {
