@@ -109,6 +109,15 @@ impl ViewerApp {
                 let path = PathBuf::from(self.path_input.trim());
                 self.state.open_path(&path);
             }
+            #[cfg(not(target_arch = "wasm32"))]
+            if ui.button("Browse...").clicked()
+                && let Some(path) = rfd::FileDialog::new()
+                    .add_filter("UMR episode", &["npz"])
+                    .pick_file()
+            {
+                self.path_input = path.display().to_string();
+                self.state.open_path(&path);
+            }
             ui.menu_button("Recent", |ui| {
                 if self.state.recent.is_empty() {
                     ui.label("none yet");
