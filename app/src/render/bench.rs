@@ -12,7 +12,7 @@ use nalgebra::{Isometry3, Vector3};
 use umr_core::episode::subsample::SplitMix64;
 
 use super::camera::OrbitCamera;
-use super::gpu::{Globals, SceneRenderer};
+use super::gpu::{Globals, SceneRenderer, SceneTargets};
 use super::offscreen::{COLOR_FORMAT, HeadlessGpu, RenderError};
 use super::scene::{Overlay, PointInstance};
 
@@ -49,42 +49,10 @@ fn median_min(mut samples: Vec<Duration>) -> (Duration, Duration) {
     (samples[samples.len() / 2], samples[0])
 }
 
-struct Target {
-    msaa: Option<wgpu::TextureView>,
-    resolve: wgpu::TextureView,
-    depth: wgpu::TextureView,
-}
-
-fn target(gpu: &HeadlessGpu, width: u32, height: u32, samples: u32) -> Target {
-    let make = |format, count| {
-        gpu.device
-            .create_texture(&wgpu::TextureDescriptor {
-                label: Some("umr bench"),
-                size: wgpu::Extent3d {
-                    width,
-                    height,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: count,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-                view_formats: &[],
-            })
-            .create_view(&wgpu::TextureViewDescriptor::default())
-    };
-    Target {
-        msaa: (samples > 1).then(|| make(COLOR_FORMAT, samples)),
-        resolve: make(COLOR_FORMAT, 1),
-        depth: make(super::gpu::DEPTH_FORMAT, samples),
-    }
-}
-
 fn encode_frame(
     gpu: &HeadlessGpu,
     renderer: &SceneRenderer,
-    target: &Target,
+    target: &SceneTargets,
     frame: usize,
 ) -> wgpu::CommandBuffer {
     let mut encoder = gpu
@@ -92,36 +60,7 @@ fn encode_frame(
         .create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("umr bench"),
         });
-    {
-        let (view, resolve_target) = match &target.msaa {
-            Some(m) => (m, Some(&target.resolve)),
-            None => (&target.resolve, None),
-        };
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("umr bench"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view,
-                depth_slice: None,
-                resolve_target,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &target.depth,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Discard,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        renderer.paint(&mut pass, frame);
-    }
+    target.record(&mut encoder, renderer, frame, wgpu::Color::BLACK);
     encoder.finish()
 }
 
@@ -141,7 +80,13 @@ pub fn run(
 ) -> Result<Vec<BenchRow>, RenderError> {
     // The same MSAA choice as the viewer.
     let samples = gpu.sample_count();
-    let target = target(gpu, width, height, samples);
+    let target = SceneTargets::new(
+        &gpu.device,
+        COLOR_FORMAT,
+        [width, height],
+        samples,
+        wgpu::TextureUsages::empty(),
+    );
     let camera = OrbitCamera::framing([-0.5, -0.5, 0.0], [0.5, 0.5, 0.5]);
     let globals = Globals::new(&camera.clip_from_world(width, height), width, height, 2.0);
     let repeats = repeats.max(3);

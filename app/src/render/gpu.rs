@@ -304,3 +304,112 @@ impl SceneRenderer {
         }
     }
 }
+
+/// The render targets of the 3D view: a single-sample colour texture (what is shown or read
+/// back), an MSAA colour texture resolved into it when `samples > 1`, and a depth texture.
+pub struct SceneTargets {
+    /// Size in pixels.
+    pub size: [u32; 2],
+    /// The resolved colour texture.
+    pub color: wgpu::Texture,
+    msaa: Option<wgpu::TextureView>,
+    resolve: wgpu::TextureView,
+    depth: wgpu::TextureView,
+}
+
+impl SceneTargets {
+    /// Create targets of `size` with `samples` MSAA samples; `color_usage` is added to the
+    /// colour texture's `RENDER_ATTACHMENT` (e.g. `COPY_SRC` to read back, `TEXTURE_BINDING` to
+    /// show in egui).
+    #[must_use]
+    pub fn new(
+        device: &wgpu::Device,
+        color_format: wgpu::TextureFormat,
+        size: [u32; 2],
+        samples: u32,
+        color_usage: wgpu::TextureUsages,
+    ) -> Self {
+        let make = |label: &str, format, count, usage| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width: size[0],
+                    height: size[1],
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: count,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let view = |t: &wgpu::Texture| t.create_view(&wgpu::TextureViewDescriptor::default());
+        let color = make(
+            "umr color",
+            color_format,
+            1,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | color_usage,
+        );
+        let msaa = (samples > 1).then(|| {
+            view(&make(
+                "umr msaa",
+                color_format,
+                samples,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            ))
+        });
+        let depth = view(&make(
+            "umr depth",
+            DEPTH_FORMAT,
+            samples,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        ));
+        Self {
+            size,
+            resolve: view(&color),
+            color,
+            msaa,
+            depth,
+        }
+    }
+
+    /// Record one pass that clears to `background` and draws `frame` of `renderer`.
+    pub fn record(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        renderer: &SceneRenderer,
+        frame: usize,
+        background: wgpu::Color,
+    ) {
+        let (view, resolve_target) = match &self.msaa {
+            Some(m) => (m, Some(&self.resolve)),
+            None => (&self.resolve, None),
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("umr scene"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(background),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &self.depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        renderer.paint(&mut pass, frame);
+    }
+}

@@ -10,7 +10,7 @@ use umr_core::episode::Episode;
 use umr_core::geometry::UmrChunk;
 
 use super::camera::{OrbitCamera, ego_clip_from_world, recording_clip_from_world};
-use super::gpu::{DEPTH_FORMAT, Globals, SceneRenderer};
+use super::gpu::{Globals, SceneRenderer, SceneTargets};
 use super::scene::{ColorMode, LayerColoring, OverlayOptions, cloud_instances, overlay};
 
 /// Colour format of offscreen images (bytes as written to PNG).
@@ -257,34 +257,18 @@ pub fn render_image(
     draw_and_read(gpu, &renderer, 0, width, height)
 }
 
-fn target(
-    gpu: &HeadlessGpu,
-    label: &str,
-    format: wgpu::TextureFormat,
-    samples: u32,
-    width: u32,
-    height: u32,
-    usage: wgpu::TextureUsages,
-) -> wgpu::Texture {
-    gpu.device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: samples,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage,
-        view_formats: &[],
-    })
+/// The background as a wgpu colour.
+#[must_use]
+pub fn background() -> wgpu::Color {
+    wgpu::Color {
+        r: BACKGROUND[0],
+        g: BACKGROUND[1],
+        b: BACKGROUND[2],
+        a: 1.0,
+    }
 }
 
 /// Draw `frame` of an uploaded scene and read the image back.
-// Targets, pass, copy and map in order; each step is a few wgpu descriptors.
-#[allow(clippy::too_many_lines)]
 pub fn draw_and_read(
     gpu: &HeadlessGpu,
     renderer: &SceneRenderer,
@@ -292,81 +276,20 @@ pub fn draw_and_read(
     width: u32,
     height: u32,
 ) -> Result<Image, RenderError> {
-    let samples = gpu.sample_count;
-    let resolve = target(
-        gpu,
-        "umr color",
+    let targets = SceneTargets::new(
+        &gpu.device,
         COLOR_FORMAT,
-        1,
-        width,
-        height,
-        wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        [width, height],
+        gpu.sample_count,
+        wgpu::TextureUsages::COPY_SRC,
     );
-    let msaa = (samples > 1).then(|| {
-        target(
-            gpu,
-            "umr msaa",
-            COLOR_FORMAT,
-            samples,
-            width,
-            height,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
-        )
-    });
-    let depth = target(
-        gpu,
-        "umr depth",
-        DEPTH_FORMAT,
-        samples,
-        width,
-        height,
-        wgpu::TextureUsages::RENDER_ATTACHMENT,
-    );
-    let resolve_view = resolve.create_view(&wgpu::TextureViewDescriptor::default());
-    let msaa_view = msaa
-        .as_ref()
-        .map(|t| t.create_view(&wgpu::TextureViewDescriptor::default()));
-    let depth_view = depth.create_view(&wgpu::TextureViewDescriptor::default());
     let mut encoder = gpu
         .device
         .create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("umr render"),
         });
-    {
-        let (view, resolve_target) = match &msaa_view {
-            Some(m) => (m, Some(&resolve_view)),
-            None => (&resolve_view, None),
-        };
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("umr scene"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view,
-                depth_slice: None,
-                resolve_target,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: BACKGROUND[0],
-                        g: BACKGROUND[1],
-                        b: BACKGROUND[2],
-                        a: 1.0,
-                    }),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &depth_view,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Discard,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        renderer.paint(&mut pass, frame);
-    }
+    targets.record(&mut encoder, renderer, frame, background());
+    let resolve = &targets.color;
     let row_bytes = width * 4;
     let padded =
         row_bytes.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
@@ -378,7 +301,7 @@ pub fn draw_and_read(
     });
     encoder.copy_texture_to_buffer(
         wgpu::TexelCopyTextureInfo {
-            texture: &resolve,
+            texture: resolve,
             mip_level: 0,
             origin: wgpu::Origin3d::ZERO,
             aspect: wgpu::TextureAspect::All,

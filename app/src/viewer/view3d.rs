@@ -8,15 +8,12 @@ use nalgebra::Vector3;
 
 use super::state::ViewerState;
 use crate::render::camera::recording_clip_from_world;
-use crate::render::gpu::{DEPTH_FORMAT, Globals, SceneRenderer};
-use crate::render::offscreen::{BACKGROUND, COLOR_FORMAT, ViewFrame};
+use crate::render::gpu::{Globals, SceneRenderer, SceneTargets};
+use crate::render::offscreen::{COLOR_FORMAT, ViewFrame, background};
 use crate::render::scene::{OverlayOptions, cloud_instances, overlay};
 
 struct Targets {
-    size: [u32; 2],
-    color: wgpu::Texture,
-    msaa: Option<wgpu::Texture>,
-    depth: wgpu::Texture,
+    scene: SceneTargets,
     texture_id: egui::TextureId,
 }
 
@@ -60,48 +57,21 @@ impl View3d {
 
     fn ensure_targets(&mut self, render_state: &RenderState, size: [u32; 2]) -> egui::TextureId {
         if let Some(t) = &self.targets
-            && t.size == size
+            && t.scene.size == size
         {
             return t.texture_id;
         }
         let device = &render_state.device;
-        let make = |label: &str, format, samples, usage| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d {
-                    width: size[0],
-                    height: size[1],
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: samples,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
-        let color = make(
-            "umr view color",
+        let scene = SceneTargets::new(
+            device,
             COLOR_FORMAT,
-            1,
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-        );
-        let msaa = (self.sample_count > 1).then(|| {
-            make(
-                "umr view msaa",
-                COLOR_FORMAT,
-                self.sample_count,
-                wgpu::TextureUsages::RENDER_ATTACHMENT,
-            )
-        });
-        let depth = make(
-            "umr view depth",
-            DEPTH_FORMAT,
+            size,
             self.sample_count,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
+            wgpu::TextureUsages::TEXTURE_BINDING,
         );
-        let view = color.create_view(&wgpu::TextureViewDescriptor::default());
+        let view = scene
+            .color
+            .create_view(&wgpu::TextureViewDescriptor::default());
         let mut egui_renderer = render_state.renderer.write();
         let texture_id = match self.targets.take() {
             Some(old) => {
@@ -115,13 +85,7 @@ impl View3d {
             }
             None => egui_renderer.register_native_texture(device, &view, wgpu::FilterMode::Linear),
         };
-        self.targets = Some(Targets {
-            size,
-            color,
-            msaa,
-            depth,
-            texture_id,
-        });
+        self.targets = Some(Targets { scene, texture_id });
         texture_id
     }
 
@@ -170,54 +134,12 @@ impl View3d {
         );
         let texture_id = self.ensure_targets(render_state, size);
         let targets = self.targets.as_ref()?;
-        let resolve_view = targets
-            .color
-            .create_view(&wgpu::TextureViewDescriptor::default());
-        let msaa_view = targets
-            .msaa
-            .as_ref()
-            .map(|t| t.create_view(&wgpu::TextureViewDescriptor::default()));
-        let depth_view = targets
-            .depth
-            .create_view(&wgpu::TextureViewDescriptor::default());
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("umr view"),
         });
-        {
-            let (view, resolve_target) = match &msaa_view {
-                Some(m) => (m, Some(&resolve_view)),
-                None => (&resolve_view, None),
-            };
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("umr view"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view,
-                    depth_slice: None,
-                    resolve_target,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: BACKGROUND[0],
-                            g: BACKGROUND[1],
-                            b: BACKGROUND[2],
-                            a: 1.0,
-                        }),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            self.renderer.paint(&mut pass, state.frame);
-        }
+        targets
+            .scene
+            .record(&mut encoder, &self.renderer, state.frame, background());
         render_state.queue.submit([encoder.finish()]);
         Some(texture_id)
     }
