@@ -142,6 +142,7 @@ enum Command {
 
 fn view(path: &std::path::Path) -> Result<String> {
     let mut state = ViewerState::default();
+    state.recent = umr_app::viewer::recent::load();
     // A file that does not open is shown in the viewer's error panel; the viewer still starts.
     state.open_path(path);
     run_native(state).map_err(|e| anyhow::anyhow!("cannot open the viewer window: {e}"))?;

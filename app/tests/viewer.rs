@@ -211,3 +211,30 @@ fn layer_colouring_offers_the_labels_layer_and_a_threshold() {
     let layer = umr_app::render::scene::coloring_layer(episode, &state.layer_coloring).unwrap();
     assert_eq!(layer.name, "labels");
 }
+
+#[test]
+fn hovering_a_triad_picks_the_ego_trajectory_pose() {
+    use umr_app::render::camera::project_to_pixel;
+    use umr_app::viewer::view3d::{pick_triad, view_clip_from_world};
+    let mut state = ViewerState::default();
+    assert!(state.open_path(&umr_app::sample::sample_path()));
+    state.set_frame(60);
+    state.recording_camera = false;
+    let size = [800, 600];
+    let clip = view_clip_from_world(&state, size);
+    let chunk = state.chunk.clone().unwrap();
+    let c = chunk.world_from_ee;
+    let (col, row) =
+        project_to_pixel(&clip, &(c * nalgebra::Point3::origin()), size[0], size[1]).unwrap();
+    let (k, pose) = pick_triad(&state, size, [col, row], 10.0).unwrap();
+    // The pointer is on C; C or an Ego Trajectory pose drawn at the same pixel is picked.
+    let (pc, pr) = project_to_pixel(
+        &clip,
+        &(pose * nalgebra::Point3::origin()),
+        size[0],
+        size[1],
+    )
+    .unwrap();
+    assert!((pc - col).hypot(pr - row) <= 10.0, "k = {k}");
+    assert!(pick_triad(&state, size, [-100.0, -100.0], 10.0).is_none());
+}

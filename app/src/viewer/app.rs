@@ -11,7 +11,7 @@ use umr_core::episode::summary::GripperEventKind;
 use umr_core::geometry::se3::rotation_distance_rad;
 
 use super::state::ViewerState;
-use super::view3d::{View3d, handle_camera_input, handle_camera_keys, pick_point};
+use super::view3d::{View3d, handle_camera_input, handle_camera_keys, pick_point, pick_triad};
 use crate::render::camera::OrbitCamera;
 use crate::render::offscreen::ViewFrame;
 use crate::render::scene::ColorMode;
@@ -22,6 +22,7 @@ pub struct ViewerApp {
     pub state: ViewerState,
     view3d: Option<View3d>,
     path_input: String,
+    saved_recent: Vec<String>,
 }
 
 impl ViewerApp {
@@ -29,10 +30,12 @@ impl ViewerApp {
     #[must_use]
     pub fn new(state: ViewerState) -> Self {
         let path_input = state.source.clone();
+        let saved_recent = state.recent.clone();
         Self {
             state,
             view3d: None,
             path_input,
+            saved_recent,
         }
     }
 
@@ -461,12 +464,26 @@ impl ViewerApp {
         ];
         if let Some(pointer) = response.hover_pos() {
             let local = (pointer - rect.min) * ppp;
-            let hit = pick_point(
-                &self.state,
-                px,
-                [f64::from(local.x), f64::from(local.y)],
-                8.0,
-            );
+            let pointer = [f64::from(local.x), f64::from(local.y)];
+            let triad = pick_triad(&self.state, px, pointer, 10.0);
+            let hit = if triad.is_some() {
+                None
+            } else {
+                pick_point(&self.state, px, pointer, 8.0)
+            };
+            if let (Some((k, pose)), Some(chunk)) = (triad, &self.state.chunk) {
+                let t = pose.translation.vector;
+                let in_ee = (chunk.world_from_ee.inverse() * pose).translation.vector;
+                let name = if k == 0 {
+                    "C = W T_(E,t)".to_string()
+                } else {
+                    format!("Ego Trajectory k = {k}")
+                };
+                response.clone().on_hover_text_at_pointer(format!(
+                    "{name}\nW:   [{:+.4}, {:+.4}, {:+.4}] m\nE_t: [{:+.4}, {:+.4}, {:+.4}] m",
+                    t.x, t.y, t.z, in_ee.x, in_ee.y, in_ee.z
+                ));
+            }
             if let (Some((i, p)), Some(chunk)) = (hit, &self.state.chunk) {
                 let world =
                     nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
@@ -506,6 +523,13 @@ impl eframe::App for ViewerApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let render_state = frame.wgpu_render_state().cloned();
         self.show(ui, render_state.as_ref());
+        // Remember recent files across sessions (only the real app writes them, not UI tests).
+        if self.state.recent != self.saved_recent {
+            self.saved_recent.clone_from(&self.state.recent);
+            if let Err(error) = super::recent::save(&self.saved_recent) {
+                self.state.error = Some(format!("cannot remember recent files: {error}"));
+            }
+        }
     }
 }
 

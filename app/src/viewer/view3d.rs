@@ -192,6 +192,34 @@ pub fn pick_point(
     best.map(|(_, i)| (i, episode.frame_points(state.frame)[i]))
 }
 
+/// The triad nearest to `pointer_px` (within `radius_px`): `k = 0` is the current pose `C`,
+/// `k ≥ 1` the Ego Trajectory pose `C · E_t T_{E,t+k}`; returns `k` and the world pose.
+#[must_use]
+pub fn pick_triad(
+    state: &ViewerState,
+    size: [u32; 2],
+    pointer_px: [f64; 2],
+    radius_px: f64,
+) -> Option<(usize, nalgebra::Isometry3<f64>)> {
+    let chunk = state.chunk.as_ref()?;
+    let clip = view_clip_from_world(state, size);
+    let c = chunk.world_from_ee;
+    let poses = std::iter::once(c).chain(chunk.ego_trajectory.iter().map(|e| c * e));
+    let mut best: Option<(f64, usize, nalgebra::Isometry3<f64>)> = None;
+    for (k, pose) in poses.enumerate() {
+        let origin = pose * nalgebra::Point3::origin();
+        if let Some((col, row)) =
+            crate::render::camera::project_to_pixel(&clip, &origin, size[0], size[1])
+        {
+            let d = (col - pointer_px[0]).hypot(row - pointer_px[1]);
+            if d <= radius_px && best.as_ref().is_none_or(|(bd, ..)| d < *bd) {
+                best = Some((d, k, pose));
+            }
+        }
+    }
+    best.map(|(_, k, pose)| (k, pose))
+}
+
 /// Keyboard camera control: A/D orbit, W/S tilt, Q/E zoom.
 pub fn handle_camera_keys(ctx: &egui::Context, state: &mut ViewerState) {
     let (a, d, w, s, q, e) = ctx.input(|i| {
