@@ -2,7 +2,6 @@
 //! else a software adapter such as Mesa's lavapipe), an offscreen colour + depth target with
 //! MSAA, and a read-back to RGBA and PNG.
 
-use std::io::Write as _;
 use std::path::Path;
 
 use nalgebra::Matrix4;
@@ -205,8 +204,8 @@ pub fn request_clip_from_world(episode: &Episode, request: &RenderRequest) -> Ma
     if let (Some(CameraChoice::Recording) | None, Some((e, k))) = (request.camera, recording) {
         recording_clip_from_world(e, k, w, h)
     } else {
-        let summary = umr_core::episode::EpisodeSummary::of(episode);
-        OrbitCamera::framing(summary.bbox_min, summary.bbox_max).clip_from_world(w, h)
+        let (lo, hi) = episode.bounds();
+        OrbitCamera::framing(lo, hi).clip_from_world(w, h)
     }
 }
 
@@ -352,23 +351,6 @@ pub fn draw_and_read(
 /// Write a PNG atomically (temporary file, then rename).
 pub fn write_png(path: &Path, image: &Image) -> Result<(), RenderError> {
     let bytes = image.to_png()?;
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let temp = dir.join(format!(".umr-render-{}.tmp-png", std::process::id()));
-    let result = (|| {
-        let mut file = std::fs::File::create(&temp)?;
-        file.write_all(&bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&temp, path)
-    })();
-    if let Err(error) = result {
-        let _ = std::fs::remove_file(&temp);
-        return Err(RenderError::Output(format!(
-            "{}: cannot write the PNG: {error}",
-            path.display()
-        )));
-    }
-    Ok(())
+    umr_core::episode::npz::write_file_atomic(path, &bytes)
+        .map_err(|e| RenderError::Output(format!("cannot write the PNG: {e}")))
 }

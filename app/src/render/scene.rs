@@ -170,12 +170,7 @@ pub fn cloud_instances(
     frames: std::ops::Range<usize>,
 ) -> Vec<PointInstance> {
     use umr_core::episode::npy::ArrayData;
-    let (lo, hi) = episode
-        .points()
-        .iter()
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p[2]), hi.max(p[2]))
-        });
+    let (lo, hi) = (episode.bounds().0[2], episode.bounds().1[2]);
     let layer = coloring_layer(episode, coloring);
     let float_layer = layer.is_some_and(|l| {
         matches!(
@@ -275,15 +270,7 @@ pub fn overlay(episode: &Episode, chunk: &UmrChunk, options: &OverlayOptions) ->
     let mut out = Overlay::default();
     let c = chunk.world_from_ee;
     if options.grid {
-        let lo = episode.points().iter().fold([f32::INFINITY; 3], |m, p| {
-            [m[0].min(p[0]), m[1].min(p[1]), m[2].min(p[2])]
-        });
-        let hi = episode
-            .points()
-            .iter()
-            .fold([f32::NEG_INFINITY; 3], |m, p| {
-                [m[0].max(p[0]), m[1].max(p[1]), m[2].max(p[2])]
-            });
+        let (lo, hi) = episode.bounds();
         let step = 0.1;
         let z = f64::from(lo[2]);
         let (x0, x1) = (

@@ -291,8 +291,8 @@ impl ViewerApp {
             if ui.button("Frame scene").clicked()
                 && let Some(e) = &state.episode
             {
-                let s = umr_core::episode::EpisodeSummary::of(e);
-                state.camera = OrbitCamera::framing(s.bbox_min, s.bbox_max);
+                let (lo, hi) = e.bounds();
+                state.camera = OrbitCamera::framing(lo, hi);
                 state.recording_camera = false;
             }
             let has_camera = state.episode.as_ref().is_some_and(|e| {
@@ -307,8 +307,8 @@ impl ViewerApp {
             if ui.button("Reset").clicked() {
                 state.camera = OrbitCamera::framing([-0.5; 3], [0.5; 3]);
                 if let Some(e) = &state.episode {
-                    let s = umr_core::episode::EpisodeSummary::of(e);
-                    state.camera = OrbitCamera::framing(s.bbox_min, s.bbox_max);
+                    let (lo, hi) = e.bounds();
+                    state.camera = OrbitCamera::framing(lo, hi);
                 }
                 state.recording_camera = false;
             }

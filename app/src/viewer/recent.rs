@@ -34,7 +34,5 @@ pub fn save(list: &[String]) -> Result<(), String> {
     let dir = path.parent().map(PathBuf::from).unwrap_or_default();
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let json = serde_json::to_vec_pretty(list).map_err(|e| e.to_string())?;
-    let temp = dir.join(format!(".recent.json.tmp-{}", std::process::id()));
-    std::fs::write(&temp, json).map_err(|e| format!("{}: {e}", temp.display()))?;
-    std::fs::rename(&temp, &path).map_err(|e| format!("{}: {e}", path.display()))
+    umr_core::episode::npz::write_file_atomic(&path, &json).map_err(|e| e.to_string())
 }

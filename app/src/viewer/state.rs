@@ -134,8 +134,8 @@ impl ViewerState {
 
     /// Make `episode` the open one, at frame 0, camera framing it.
     pub fn set_episode(&mut self, episode: Episode, source: String) {
-        let summary = umr_core::episode::EpisodeSummary::of(&episode);
-        self.camera = OrbitCamera::framing(summary.bbox_min, summary.bbox_max);
+        let (lo, hi) = episode.bounds();
+        self.camera = OrbitCamera::framing(lo, hi);
         self.recording_camera =
             episode.camera_extrinsics().is_some() && episode.camera_intrinsics().is_some();
         self.events = gripper_events(episode.gripper());

@@ -94,6 +94,7 @@ pub struct EpisodeParts {
 pub struct Episode {
     parts: EpisodeParts,
     world_from_ee: Vec<Pose>,
+    bounds: ([f32; 3], [f32; 3]),
 }
 
 /// Largest `|RᵀR − I|` entry of a 3×3 block.
@@ -281,9 +282,19 @@ impl Episode {
             check_layer(layer, t, n)?;
         }
         parts.timestamps_s = Some(timestamps_s);
+        let bounds = parts.points.iter().fold(
+            ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
+            |(lo, hi), p| {
+                (
+                    [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
+                    [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
+                )
+            },
+        );
         Ok(Self {
             parts,
             world_from_ee,
+            bounds,
         })
     }
 
@@ -310,6 +321,12 @@ impl Episode {
     pub fn frame_points(&self, t: usize) -> &[[f32; 3]] {
         let n = self.parts.points_per_frame;
         self.parts.points.get(t * n..(t + 1) * n).unwrap_or(&[])
+    }
+
+    /// Axis-aligned bounds `(min, max)` of all points of all frames (m), computed once.
+    #[must_use]
+    pub fn bounds(&self) -> ([f32; 3], [f32; 3]) {
+        self.bounds
     }
 
     /// All colours, if the file had them.

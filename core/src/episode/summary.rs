@@ -101,14 +101,7 @@ impl EpisodeSummary {
             .windows(2)
             .map(|w| translation_distance_m(&w[0], &w[1]))
             .sum();
-        let mut bbox_min = [f32::INFINITY; 3];
-        let mut bbox_max = [f32::NEG_INFINITY; 3];
-        for p in episode.points() {
-            for a in 0..3 {
-                bbox_min[a] = bbox_min[a].min(p[a]);
-                bbox_max[a] = bbox_max[a].max(p[a]);
-            }
-        }
+        let (bbox_min, bbox_max) = episode.bounds();
         Self {
             frames: episode.frames(),
             points_per_frame: episode.points_per_frame(),
