@@ -12,12 +12,21 @@ if command -v rustup >/dev/null 2>&1; then
     rustup target add wasm32-unknown-unknown >/dev/null
 fi
 
-# A software Vulkan adapter (Mesa lavapipe) for the headless renderer on machines without a GPU.
-if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1; then
+# Debian packages: a software Vulkan adapter (Mesa lavapipe) for the headless renderer on
+# machines without a GPU; Chromium and ChromeDriver for the browser test; binaryen's wasm-opt.
+packages=()
+if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
+    packages+=(mesa-vulkan-drivers libvulkan1)
+fi
+if ! command -v chromium >/dev/null 2>&1; then packages+=(chromium); fi
+if ! command -v chromedriver >/dev/null 2>&1; then packages+=(chromium-driver); fi
+if ! command -v wasm-opt >/dev/null 2>&1; then packages+=(binaryen); fi
+if [ "${#packages[@]}" -gt 0 ] && command -v apt-get >/dev/null 2>&1; then
     sudo=""
     if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+    echo "installing ${packages[*]}"
     $sudo apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq mesa-vulkan-drivers libvulkan1 >/dev/null
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${packages[@]}" >/dev/null
 fi
 
 # The shared demonstrations: $UMR_SHARED_DIR, else <workspace>/../shared.
@@ -34,13 +43,20 @@ cargo fmt --all -- --check
 step "clippy (native, all targets, -D warnings)"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
-step "clippy (wasm32: umr_core, umr_web)"
-cargo clippy -p umr_core -p umr_web --target wasm32-unknown-unknown --locked -- -D warnings
+step "clippy (wasm32: umr_core, umr_app, umr_web)"
+cargo clippy -p umr_core -p umr_app -p umr_web --lib --target wasm32-unknown-unknown --locked -- -D warnings
 
 step "wasm32 check of umr_core"
 cargo check -p umr_core --target wasm32-unknown-unknown --locked
 
 step "tests (unit, integration, doc)"
 cargo test --workspace --locked
+
+step "browser build (web/build.sh: wasm-bindgen-cli at the Cargo.lock version, wasm-opt)"
+site="$PWD/target/site"
+web/build.sh "$site"
+
+step "browser test (headless Chromium through chromedriver)"
+UMR_WEB_DIST="$site" cargo test -p umr_tests --test browser --locked -- --ignored --nocapture
 
 step "all checks passed"

@@ -1,7 +1,9 @@
 //! `umr_app`: the UMR Studio application library. It holds everything the native `umr` binary
-//! and (later) the browser entry run: today the command-line subcommands over `umr_core`; the
-//! egui viewer joins it so that `main.rs` and `umr_web` stay thin wrappers.
+//! and the browser entry (`umr_web`) run: the egui viewer and its wgpu 3D view for both, and,
+//! natively only, the command-line subcommands over `umr_core` and headless rendering, so that
+//! `main.rs` and `umr_web` stay thin wrappers.
 
+#[cfg(not(target_arch = "wasm32"))]
 pub mod commands;
 pub mod error;
 pub mod render;

@@ -69,6 +69,47 @@ fn frame_switch_and_playback() {
 }
 
 #[test]
+fn files_from_the_inbox_open_in_the_next_frame_and_bad_ones_keep_the_episode() {
+    // What the browser page does: hand bytes over between frames.
+    let mut harness = harness();
+    harness.run();
+    let inbox = harness.state().inbox();
+    let sample = std::fs::read(umr_app::sample::sample_path()).unwrap();
+    let mut damaged = sample.clone();
+    let middle = damaged.len() / 2;
+    for byte in &mut damaged[middle..middle + 64] {
+        *byte ^= 0x5a;
+    }
+    harness.state_mut().state.set_frame(7);
+    inbox.push("damaged.npz", Ok(damaged));
+    harness.run();
+    let state = &harness.state().state;
+    assert!(state.error.as_deref().unwrap().starts_with("damaged.npz: "));
+    assert_eq!((state.frames(), state.frame), (222, 7));
+    harness.get_by_label_contains("damaged.npz");
+    inbox.push("unreadable.npz", Err("permission denied".into()));
+    harness.run();
+    assert_eq!(
+        harness.state().state.error.as_deref(),
+        Some("unreadable.npz: cannot read the file: permission denied")
+    );
+    // A good file opens at frame 0 and clears the error.
+    inbox.push("again.npz", Ok(sample));
+    harness.run();
+    let state = &harness.state().state;
+    assert_eq!((state.source.as_str(), state.frame), ("again.npz", 0));
+    assert!(state.error.is_none());
+    // Without a GPU the 3D view draws nothing, and says so.
+    assert!(harness.state().last_render().is_none());
+    assert!(
+        harness
+            .state()
+            .view_rect()
+            .is_some_and(|r| r.width() > 100.0)
+    );
+}
+
+#[test]
 fn a_bad_file_shows_an_error_and_keeps_the_episode() {
     let mut harness = harness();
     harness.run();

@@ -1,9 +1,13 @@
 //! Helpers shared by the workspace integration tests in `tests/tests/`: where the shared data
 //! lives, synthetic episodes, and hand-made NPY/NPZ files for the format variants that
-//! `umr_core` itself never writes (big-endian, Fortran order, float16, `(T, 7)` poses, ...).
+//! `umr_core` itself never writes (big-endian, Fortran order, float16, `(T, 7)` poses, ...),
+//! and for the browser test a static file server and a `WebDriver` client.
 
 // Test support: a failed helper is a failed test, so panicking with a message is the intent.
 #![allow(clippy::missing_panics_doc, clippy::expect_used)]
+
+pub mod static_server;
+pub mod webdriver;
 
 use std::io::{Cursor, Write};
 use std::path::PathBuf;

@@ -1,5 +1,12 @@
-//! `umr_web`: the browser entry of UMR Studio, built with wasm-bindgen. It stays thin: it hands
-//! bytes fetched by the page to `umr_core` and returns JSON (the egui viewer joins it later).
+//! `umr_web`: the browser entry of UMR Studio, built with wasm-bindgen. It stays thin: the page
+//! (`index.html`) creates a [`WebHandle`](handle::WebHandle), starts the `umr_app` viewer on its
+//! canvas, and hands it the bundled sample and the files the user picks or drops; the viewer's
+//! state comes back as JSON ([`status::PageStatus`]). [`episode_summary_json`] summarises an
+//! episode without starting the viewer. `web/build.sh` builds the static site.
+
+#[cfg(target_arch = "wasm32")]
+pub mod handle;
+pub mod status;
 
 use wasm_bindgen::prelude::wasm_bindgen;
 

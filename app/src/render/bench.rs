@@ -93,7 +93,9 @@ pub fn run(
     let mut rows = Vec::new();
     for points in [10_000usize, 100_000, 1_000_000] {
         let mut renderer = SceneRenderer::new(&gpu.device, COLOR_FORMAT, samples);
-        renderer.upload_cloud(&gpu.device, &random_cloud(points, 1, 7), points);
+        renderer
+            .upload_cloud(&gpu.device, &random_cloud(points, 1, 7), points)
+            .map_err(|e| RenderError::Request(e.to_string()))?;
         renderer.prepare(&gpu.queue, &globals);
         for _ in 0..2 {
             gpu.queue.submit([encode_frame(gpu, &renderer, &target, 0)]);
@@ -117,7 +119,9 @@ pub fn run(
     let points = 10_000;
     for frames in [10usize, 100, 400] {
         let mut renderer = SceneRenderer::new(&gpu.device, COLOR_FORMAT, samples);
-        renderer.upload_cloud(&gpu.device, &random_cloud(points, frames, 11), points);
+        renderer
+            .upload_cloud(&gpu.device, &random_cloud(points, frames, 11), points)
+            .map_err(|e| RenderError::Request(e.to_string()))?;
         let poses: Vec<Isometry3<f64>> = (0..frames)
             .map(|i| Isometry3::new(Vector3::new(0.001 * i as f64, 0.0, 0.3), Vector3::zeros()))
             .collect();

@@ -58,6 +58,19 @@ const LINE_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout 
     attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Unorm8x4],
 };
 
+/// The clouds of all frames do not fit one buffer of this device.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "the clouds of all frames need {needed_bytes} bytes in one GPU buffer, more than this \
+     device's {limit_bytes}; subsample the episode (umr convert --max-points N)"
+)]
+pub struct CloudTooLarge {
+    /// Bytes the clouds need.
+    pub needed_bytes: u64,
+    /// The device's `max_buffer_size`.
+    pub limit_bytes: u64,
+}
+
 struct Cloud {
     buffer: wgpu::Buffer,
     frames: usize,
@@ -214,15 +227,25 @@ impl SceneRenderer {
     }
 
     /// Upload every frame's points once (`frames · points_per_frame` instances, frame-major).
+    /// Fails, keeping nothing uploaded, when they exceed the device's largest buffer (a WebGL2
+    /// device may allow only 256 MiB).
     pub fn upload_cloud(
         &mut self,
         device: &wgpu::Device,
         instances: &[PointInstance],
         points_per_frame: usize,
-    ) {
+    ) -> Result<(), CloudTooLarge> {
+        self.cloud = None;
         if instances.is_empty() || points_per_frame == 0 {
-            self.cloud = None;
-            return;
+            return Ok(());
+        }
+        let needed_bytes = size_of_val(instances) as u64;
+        let limit_bytes = device.limits().max_buffer_size;
+        if needed_bytes > limit_bytes {
+            return Err(CloudTooLarge {
+                needed_bytes,
+                limit_bytes,
+            });
         }
         let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("umr cloud (all frames)"),
@@ -234,6 +257,7 @@ impl SceneRenderer {
             frames: instances.len() / points_per_frame,
             points_per_frame,
         });
+        Ok(())
     }
 
     /// Replace the per-frame overlay (small buffers, rebuilt when the frame or horizon changes).

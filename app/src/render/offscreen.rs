@@ -2,15 +2,20 @@
 //! else a software adapter such as Mesa's lavapipe), an offscreen colour + depth target with
 //! MSAA, and a read-back to RGBA and PNG.
 
+#[cfg(not(target_arch = "wasm32"))]
 use std::path::Path;
 
 use nalgebra::Matrix4;
 use umr_core::episode::Episode;
+#[cfg(not(target_arch = "wasm32"))]
 use umr_core::geometry::UmrChunk;
 
 use super::camera::{OrbitCamera, ego_clip_from_world, recording_clip_from_world};
+#[cfg(not(target_arch = "wasm32"))]
 use super::gpu::{Globals, SceneRenderer, SceneTargets};
-use super::scene::{ColorMode, LayerColoring, OverlayOptions, cloud_instances, overlay};
+use super::scene::{ColorMode, LayerColoring, OverlayOptions};
+#[cfg(not(target_arch = "wasm32"))]
+use super::scene::{cloud_instances, overlay};
 
 /// Colour format of offscreen images (bytes as written to PNG).
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -123,6 +128,7 @@ impl Image {
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// A headless device.
 pub struct HeadlessGpu {
     /// The device.
@@ -134,6 +140,7 @@ pub struct HeadlessGpu {
     sample_count: u32,
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl HeadlessGpu {
     /// Open the best available adapter, falling back to a software one.
     pub fn new() -> Result<Self, RenderError> {
@@ -177,6 +184,7 @@ impl HeadlessGpu {
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl HeadlessGpu {
     /// MSAA samples used for targets (4 where the adapter allows, else 1).
     #[must_use]
@@ -210,6 +218,7 @@ pub fn request_clip_from_world(episode: &Episode, request: &RenderRequest) -> Ma
 }
 
 /// Render one frame of `episode` offscreen.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn render_image(
     gpu: &HeadlessGpu,
     episode: &Episode,
@@ -246,7 +255,9 @@ pub fn render_image(
         &request.layer,
         request.frame..request.frame + 1,
     );
-    renderer.upload_cloud(&gpu.device, &cloud, n);
+    renderer
+        .upload_cloud(&gpu.device, &cloud, n)
+        .map_err(|e| RenderError::Request(e.to_string()))?;
     renderer.set_overlay(&gpu.device, &overlay(episode, &chunk, &request.overlay));
     let clip_from_world = request_clip_from_world(episode, request);
     renderer.prepare(
@@ -267,6 +278,7 @@ pub fn background() -> wgpu::Color {
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// Draw `frame` of an uploaded scene and read the image back.
 pub fn draw_and_read(
     gpu: &HeadlessGpu,
@@ -348,6 +360,7 @@ pub fn draw_and_read(
     })
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// Write a PNG atomically (temporary file, then rename).
 pub fn write_png(path: &Path, image: &Image) -> Result<(), RenderError> {
     let bytes = image.to_png()?;

@@ -4,12 +4,14 @@
 //! `ViewerApp::show` draws everything into a `Ui`, so tests drive it through `egui_kittest`
 //! without a window and the native and web entries only start it.
 
+#[cfg(not(target_arch = "wasm32"))]
 use std::path::PathBuf;
 
 use egui_plot::{Legend, Line, Plot, PlotPoints, VLine};
 use umr_core::episode::summary::GripperEventKind;
 use umr_core::geometry::se3::rotation_distance_rad;
 
+use super::inbox::FileInbox;
 use super::state::ViewerState;
 use super::view3d::{View3d, handle_camera_input, handle_camera_keys, pick_point, pick_triad};
 use crate::render::camera::OrbitCamera;
@@ -21,8 +23,23 @@ pub struct ViewerApp {
     /// Everything the UI shows.
     pub state: ViewerState,
     view3d: Option<View3d>,
+    // The path field exists natively only; the browser has no file paths.
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     path_input: String,
     saved_recent: Vec<String>,
+    inbox: FileInbox,
+    pick_file_requested: bool,
+    last_render: Option<RenderedFrame>,
+    view_rect: Option<egui::Rect>,
+}
+
+/// What the 3D view last drew: which episode (by [`ViewerState::episode_revision`]) and frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RenderedFrame {
+    /// The episode revision that was drawn.
+    pub episode_revision: u64,
+    /// The frame that was drawn.
+    pub frame: usize,
 }
 
 impl ViewerApp {
@@ -36,7 +53,37 @@ impl ViewerApp {
             view3d: None,
             path_input,
             saved_recent,
+            inbox: FileInbox::default(),
+            pick_file_requested: false,
+            last_render: None,
+            view_rect: None,
         }
+    }
+
+    /// The queue through which a page (or a test) hands files to this viewer; they are opened
+    /// at the start of the next frame.
+    #[must_use]
+    pub fn inbox(&self) -> FileInbox {
+        self.inbox.clone()
+    }
+
+    /// Whether the user asked to pick a file since the last call (the browser's "Open file..."
+    /// button; the page then opens its file picker).
+    pub fn take_pick_file_request(&mut self) -> bool {
+        std::mem::take(&mut self.pick_file_requested)
+    }
+
+    /// Where the 3D view was laid out in the last frame (egui points: CSS pixels in a browser at
+    /// zoom 1).
+    #[must_use]
+    pub fn view_rect(&self) -> Option<egui::Rect> {
+        self.view_rect
+    }
+
+    /// What the 3D view drew last (`None` before its first frame or without a GPU).
+    #[must_use]
+    pub fn last_render(&self) -> Option<RenderedFrame> {
+        self.last_render
     }
 
     /// Draw the whole UI; `render_state` is egui's wgpu state (`None` draws no 3D view, as in
@@ -85,54 +132,53 @@ impl ViewerApp {
         }
         self.state.tick(dt.min(0.25));
         for file in dropped {
-            let name = file.path().display().to_string();
-            match file.bytes() {
+            self.receive_dropped(ctx, file);
+        }
+        for file in self.inbox.drain() {
+            match file.bytes {
                 Ok(bytes) => {
-                    self.state.open_bytes(&name, &bytes);
+                    self.state.open_bytes(&file.name, &bytes);
                 }
                 Err(error) => {
                     self.state.error =
-                        Some(format!("{name}: cannot read the dropped file: {error}"));
+                        Some(format!("{}: cannot read the file: {error}", file.name));
                 }
             }
         }
+    }
+
+    /// Native: read the dropped file now. Browser: read it asynchronously into the inbox and
+    /// repaint when it is there.
+    #[cfg(not(target_arch = "wasm32"))]
+    // Same signature as the browser's, which moves the handle into a future.
+    #[allow(clippy::unused_self, clippy::needless_pass_by_value)]
+    fn receive_dropped(&self, _ctx: &egui::Context, file: egui::DroppedFileHandle) {
+        let name = file.path().display().to_string();
+        self.inbox.push(&name, file.bytes());
+    }
+
+    #[cfg(target_arch = "wasm32")]
+    fn receive_dropped(&self, ctx: &egui::Context, file: egui::DroppedFileHandle) {
+        let inbox = self.inbox.clone();
+        let ctx = ctx.clone();
+        wasm_bindgen_futures::spawn_local(async move {
+            let name = file.path().display().to_string();
+            let bytes = file.bytes_async().await;
+            inbox.push(&name, bytes);
+            ctx.request_repaint();
+        });
     }
 
     fn top_bar_ui(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             ui.strong("UMR Studio");
             ui.separator();
-            let field = ui.add(
-                egui::TextEdit::singleline(&mut self.path_input)
-                    .hint_text("episode .npz path")
-                    .desired_width(360.0),
-            );
-            let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
-            if ui.button("Open").clicked() || enter {
-                let path = PathBuf::from(self.path_input.trim());
-                self.state.open_path(&path);
-            }
             #[cfg(not(target_arch = "wasm32"))]
-            if ui.button("Browse...").clicked()
-                && let Some(path) = rfd::FileDialog::new()
-                    .add_filter("UMR episode", &["npz"])
-                    .pick_file()
-            {
-                self.path_input = path.display().to_string();
-                self.state.open_path(&path);
+            self.path_ui(ui);
+            #[cfg(target_arch = "wasm32")]
+            if ui.button("Open file...").clicked() {
+                self.pick_file_requested = true;
             }
-            ui.menu_button("Recent", |ui| {
-                if self.state.recent.is_empty() {
-                    ui.label("none yet");
-                }
-                for recent in self.state.recent.clone() {
-                    if ui.button(&recent).clicked() {
-                        self.path_input.clone_from(&recent);
-                        self.state.open_path(&PathBuf::from(&recent));
-                        ui.close();
-                    }
-                }
-            });
             ui.label("or drop a file here");
         });
         if let Some(error) = self.state.error.clone() {
@@ -151,6 +197,41 @@ impl ViewerApp {
                     });
                 });
         }
+    }
+
+    /// The path field, Open, Browse... and the recent files (native: files have paths).
+    #[cfg(not(target_arch = "wasm32"))]
+    fn path_ui(&mut self, ui: &mut egui::Ui) {
+        let field = ui.add(
+            egui::TextEdit::singleline(&mut self.path_input)
+                .hint_text("episode .npz path")
+                .desired_width(360.0),
+        );
+        let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+        if ui.button("Open").clicked() || enter {
+            let path = PathBuf::from(self.path_input.trim());
+            self.state.open_path(&path);
+        }
+        if ui.button("Browse...").clicked()
+            && let Some(path) = rfd::FileDialog::new()
+                .add_filter("UMR episode", &["npz"])
+                .pick_file()
+        {
+            self.path_input = path.display().to_string();
+            self.state.open_path(&path);
+        }
+        ui.menu_button("Recent", |ui| {
+            if self.state.recent.is_empty() {
+                ui.label("none yet");
+            }
+            for recent in self.state.recent.clone() {
+                if ui.button(&recent).clicked() {
+                    self.path_input.clone_from(&recent);
+                    self.state.open_path(&PathBuf::from(&recent));
+                    ui.close();
+                }
+            }
+        });
     }
 
     fn controls_ui(&mut self, ui: &mut egui::Ui) {
@@ -456,6 +537,7 @@ impl ViewerApp {
     fn view_ui(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
         let size = ui.available_size();
         let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
+        self.view_rect = Some(rect);
         handle_camera_input(&response, &mut self.state);
         let ppp = ui.ctx().pixels_per_point();
         let px = [
@@ -508,13 +590,21 @@ impl ViewerApp {
         if px[0] == 0 || px[1] == 0 {
             return;
         }
-        if let Some(texture) = view.render(render_state, &self.state, px) {
-            ui.painter().image(
-                texture,
-                rect,
-                egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
-                egui::Color32::WHITE,
-            );
+        match view.render(render_state, &self.state, px) {
+            Ok(Some(texture)) => {
+                self.last_render = Some(RenderedFrame {
+                    episode_revision: self.state.episode_revision,
+                    frame: self.state.frame,
+                });
+                ui.painter().image(
+                    texture,
+                    rect,
+                    egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+                    egui::Color32::WHITE,
+                );
+            }
+            Ok(None) => {}
+            Err(error) => self.state.error = Some(format!("{}: {error}", self.state.source)),
         }
     }
 }
@@ -534,6 +624,7 @@ impl eframe::App for ViewerApp {
 }
 
 /// Open the native viewer window on `state`.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn run_native(state: ViewerState) -> Result<(), eframe::Error> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()

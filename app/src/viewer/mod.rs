@@ -1,6 +1,7 @@
 //! The viewer: state (no drawing), the 3D view on wgpu, and the egui UI around them.
 
 pub mod app;
+pub mod inbox;
 pub mod recent;
 pub mod state;
 pub mod view3d;

@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 
 use super::state::ViewerState;
 use crate::render::camera::recording_clip_from_world;
-use crate::render::gpu::{Globals, SceneRenderer, SceneTargets};
+use crate::render::gpu::{CloudTooLarge, Globals, SceneRenderer, SceneTargets};
 use crate::render::offscreen::{COLOR_FORMAT, ViewFrame, background};
 use crate::render::scene::{OverlayOptions, cloud_instances, overlay};
 
@@ -89,20 +89,28 @@ impl View3d {
         texture_id
     }
 
-    /// Render the current frame into the view's target and return the egui texture to show.
+    /// Render the current frame into the view's target and return the egui texture to show
+    /// (`Ok(None)` when there is nothing to draw). The target is capped at the device's largest
+    /// texture (2048 px on some WebGL2 devices) and stretched to the view. An episode too large
+    /// for the device is reported once, as an error, and not drawn.
     pub fn render(
         &mut self,
         render_state: &RenderState,
         state: &ViewerState,
         size: [u32; 2],
-    ) -> Option<egui::TextureId> {
-        let episode = state.episode.as_ref()?;
-        let chunk = state.chunk.as_ref()?;
+    ) -> Result<Option<egui::TextureId>, CloudTooLarge> {
+        let (Some(episode), Some(chunk)) = (state.episode.as_ref(), state.chunk.as_ref()) else {
+            return Ok(None);
+        };
         let device = &render_state.device;
-        let size = [size[0].clamp(1, 8192), size[1].clamp(1, 8192)];
+        let max_px = device.limits().max_texture_dimension_2d.max(1);
+        let size = [size[0].clamp(1, max_px), size[1].clamp(1, max_px)];
         if self.uploaded_episode != state.episode_revision
             || self.uploaded_color_mode != state.color_mode
         {
+            self.uploaded_episode = state.episode_revision;
+            self.uploaded_color_mode = state.color_mode;
+            self.uploaded_coloring = state.layer_coloring.clone();
             self.renderer.upload_cloud(
                 device,
                 &cloud_instances(
@@ -112,10 +120,7 @@ impl View3d {
                     0..episode.frames(),
                 ),
                 episode.points_per_frame(),
-            );
-            self.uploaded_episode = state.episode_revision;
-            self.uploaded_color_mode = state.color_mode;
-            self.uploaded_coloring = state.layer_coloring.clone();
+            )?;
         }
         if self.uploaded_overlay != state.overlay_revision {
             let options = OverlayOptions {
@@ -133,7 +138,9 @@ impl View3d {
             &Globals::new(&clip_from_world, size[0], size[1], self.point_size_px),
         );
         let texture_id = self.ensure_targets(render_state, size);
-        let targets = self.targets.as_ref()?;
+        let Some(targets) = self.targets.as_ref() else {
+            return Ok(None);
+        };
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("umr view"),
         });
@@ -141,7 +148,7 @@ impl View3d {
             .scene
             .record(&mut encoder, &self.renderer, state.frame, background());
         render_state.queue.submit([encoder.finish()]);
-        Some(texture_id)
+        Ok(Some(texture_id))
     }
 }
 

@@ -1,0 +1,297 @@
+//! The browser build in a real headless Chromium: the site that `web/build.sh` made is served
+//! on 127.0.0.1 and driven through chromedriver. The page loads the bundled sample, the canvas
+//! shows the cloud, the step key advances the frame, a corrupted file shows the error panel and
+//! the open episode stays, and a Rust panic is reported on the page.
+//!
+//! Needs the built site (`$UMR_WEB_DIST`, else `<workspace>/dist`) and Debian's `chromium` and
+//! `chromium-driver`, so it is ignored by a plain `cargo test`; `scripts/check.sh` builds the
+//! site and runs it with `--ignored`.
+
+// A test: a failed step is a failed test, so panicking with a message is the intent; pixel
+// rectangles are non-negative CSS pixels; the one scenario reads best as one function.
+#![allow(clippy::expect_used, clippy::cast_sign_loss, clippy::too_many_lines)]
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+use umr_tests::static_server::StaticServer;
+use umr_tests::webdriver::WebDriver;
+
+const CHROMIUM_FLAGS: &[&str] = &[
+    "--headless=new",
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--no-first-run",
+    "--window-size=1280,800",
+];
+
+/// `WebDriver`'s code for the Right arrow key.
+const ARROW_RIGHT: &str = "\u{E014}";
+
+fn site_dir() -> PathBuf {
+    let dir = std::env::var_os("UMR_WEB_DIST").map_or_else(
+        || {
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("..")
+                .join("dist")
+        },
+        PathBuf::from,
+    );
+    for file in [
+        "index.html",
+        "umr_web.js",
+        "umr_web_bg.wasm",
+        "sample_lift.npz",
+    ] {
+        assert!(
+            dir.join(file).is_file(),
+            "{} is missing: build the site first with web/build.sh (or set UMR_WEB_DIST)",
+            dir.join(file).display()
+        );
+    }
+    dir
+}
+
+fn program(name: &str, candidates: &[&str]) -> PathBuf {
+    candidates
+        .iter()
+        .map(PathBuf::from)
+        .find(|p| p.is_file())
+        .unwrap_or_else(|| {
+            panic!("{name} not found at {candidates:?}: apt-get install chromium chromium-driver")
+        })
+}
+
+fn state(driver: &WebDriver) -> Value {
+    match driver.execute("return window.umr ? window.umr.state() : null;", &[]) {
+        Ok(value) => value,
+        Err(error) => {
+            eprintln!("page state: {error}");
+            Value::Null
+        }
+    }
+}
+
+/// Poll the page state until `done` holds; fail with the last state and the console.
+fn wait_for(
+    driver: &WebDriver,
+    what: &str,
+    timeout: Duration,
+    done: impl Fn(&Value) -> bool,
+) -> Value {
+    let started = Instant::now();
+    loop {
+        let now = state(driver);
+        if done(&now) {
+            return now;
+        }
+        let start_error = driver
+            .execute("return document.body.dataset.umrError || null;", &[])
+            .unwrap_or(Value::Null);
+        if started.elapsed() > timeout || start_error.is_string() {
+            let page = driver
+                .execute(
+                    "return [document.body.innerText, !!window.umr, window.umr && \
+                     window.umr.handle.state_json(), window.umr && window.umr.handle.has_panicked(), \
+                     document.getElementById('umr-panic').textContent, location.href];",
+                    &[],
+                )
+                .unwrap_or_default();
+            screenshot(driver, "failure");
+            panic!(
+                "gave up after {:?} waiting for {what}\nlast state: {now}\npage text: \
+                 {page}\nconsole:\n{}",
+                started.elapsed(),
+                driver.console()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// Share of pixels inside the 3D view that differ clearly from its most common (background)
+/// colour, and how many distinct coarse colours it has.
+fn view_content(png_bytes: &[u8], rect: [f64; 4]) -> (f64, usize) {
+    let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
+    let mut reader = decoder.read_info().expect("screenshot PNG header");
+    let mut buffer = vec![0; reader.output_buffer_size().expect("screenshot size")];
+    let info = reader.next_frame(&mut buffer).expect("screenshot pixels");
+    let channels = info.color_type.samples();
+    let (width, height) = (info.width as usize, info.height as usize);
+    let pixel = |x: usize, y: usize| {
+        let i = (y * width + x) * channels;
+        [buffer[i], buffer[i + 1], buffer[i + 2]]
+    };
+    // Stay a few pixels inside the view so that panel borders do not count.
+    let clamp = |v: f64, hi: usize| (v.max(0.0) as usize).min(hi);
+    let (x0, y0) = (clamp(rect[0] + 4.0, width), clamp(rect[1] + 4.0, height));
+    let (x1, y1) = (
+        clamp(rect[0] + rect[2] - 4.0, width),
+        clamp(rect[1] + rect[3] - 4.0, height),
+    );
+    assert!(x1 > x0 + 50 && y1 > y0 + 50, "3D view too small: {rect:?}");
+    let mut counts = std::collections::HashMap::new();
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let [r, g, b] = pixel(x, y);
+            *counts.entry([r >> 4, g >> 4, b >> 4]).or_insert(0usize) += 1;
+        }
+    }
+    let total = ((x1 - x0) * (y1 - y0)) as f64;
+    let (&background, _) = counts.iter().max_by_key(|(_, n)| **n).expect("pixels");
+    let differing: usize = counts
+        .iter()
+        .filter(|(c, _)| {
+            c.iter()
+                .zip(background.iter())
+                .map(|(a, b)| a.abs_diff(*b))
+                .sum::<u8>()
+                >= 3
+        })
+        .map(|(_, n)| n)
+        .sum();
+    (differing as f64 / total, counts.len())
+}
+
+/// A screenshot, also written to `$UMR_BROWSER_SHOTS/<name>.png` when that is set.
+fn screenshot(driver: &WebDriver, name: &str) -> Vec<u8> {
+    let png = driver.screenshot_png().expect("screenshot");
+    if let Some(dir) = std::env::var_os("UMR_BROWSER_SHOTS") {
+        let _ = std::fs::write(Path::new(&dir).join(format!("{name}.png")), &png);
+    }
+    png
+}
+
+fn view_rect(now: &Value) -> [f64; 4] {
+    let r = now["view_rect_css_px"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no 3D view rectangle in {now}"));
+    std::array::from_fn(|i| r[i].as_f64().unwrap_or(0.0))
+}
+
+#[test]
+#[ignore = "needs the site built by web/build.sh and Debian's chromium + chromium-driver; \
+            scripts/check.sh runs it"]
+fn browser_viewer_loads_the_sample_steps_frames_and_survives_bad_files() {
+    let site = site_dir();
+    let server = StaticServer::start(&site).expect("static server");
+    let chromium = program(
+        "chromium",
+        &["/usr/bin/chromium", "/usr/bin/chromium-browser"],
+    );
+    let chromedriver = program("chromedriver", &["/usr/bin/chromedriver"]);
+    let driver = WebDriver::start(&chromedriver, &chromium, CHROMIUM_FLAGS).expect("chromedriver");
+    driver
+        .navigate(&server.url("index.html"))
+        .expect("navigate");
+
+    // The sample loads and its first frame is drawn.
+    let loaded = wait_for(
+        &driver,
+        "the sample's first drawn frame",
+        Duration::from_mins(3),
+        |s| s["episode"] == "sample_lift.npz" && s["rendered_frame"] == 0,
+    );
+    assert_eq!(loaded["frames"], 222, "{loaded}");
+    assert_eq!(loaded["points_per_frame"], 4096, "{loaded}");
+    assert!(loaded["error"].is_null(), "{loaded}");
+    println!(
+        "browser: backend {}, first frame drawn {:.0} ms after navigation",
+        loaded["backend"],
+        loaded["first_frame_ms"].as_f64().unwrap_or(f64::NAN)
+    );
+
+    // The canvas is not blank: the cloud covers part of the 3D view in many colours.
+    let rect = view_rect(&loaded);
+    let (covered, colours) = view_content(&screenshot(&driver, "sample"), rect);
+    println!(
+        "browser: cloud covers {:.1} % of the 3D view, {colours} coarse colours",
+        covered * 100.0
+    );
+    assert!(
+        covered > 0.01 && colours > 20,
+        "blank 3D view: {covered} covered, {colours} colours"
+    );
+
+    // The step key advances the frame (the canvas takes keys once it has focus).
+    driver
+        .click_at(rect[0] + rect[2] / 2.0, rect[1] + rect[3] / 2.0)
+        .expect("focus the canvas");
+    driver.press_key(ARROW_RIGHT).expect("Right");
+    let stepped = wait_for(
+        &driver,
+        "frame 1 after Right",
+        Duration::from_secs(30),
+        |s| s["frame"] == 1 && s["rendered_frame"] == 1,
+    );
+    assert_eq!(stepped["episode"], "sample_lift.npz");
+
+    // A corrupted file (damaged deflate data) through the file input: the error panel names it
+    // and the sample stays open and drawn.
+    let sample = std::fs::read(site.join("sample_lift.npz")).expect("sample");
+    let mut corrupted = sample.clone();
+    let middle = corrupted.len() / 2;
+    for byte in &mut corrupted[middle..middle + 64] {
+        *byte ^= 0x5a;
+    }
+    let dir = std::env::temp_dir().join(format!("umr-browser-files-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let bad = dir.join("corrupted_episode.npz");
+    std::fs::write(&bad, &corrupted).expect("write the corrupted file");
+    let input = driver.find("#umr-file-input").expect("file input");
+    driver
+        .set_file(&input, &bad)
+        .expect("pick the corrupted file");
+    let failed = wait_for(
+        &driver,
+        "the error for the corrupted file",
+        Duration::from_mins(1),
+        |s| {
+            s["error"]
+                .as_str()
+                .is_some_and(|e| e.contains("corrupted_episode.npz"))
+        },
+    );
+    assert_eq!(failed["episode"], "sample_lift.npz", "{failed}");
+    assert_eq!(failed["frames"], 222, "{failed}");
+    assert_eq!(failed["frame"], 1, "{failed}");
+    let (covered, _) = view_content(&screenshot(&driver, "error"), view_rect(&failed));
+    assert!(
+        covered > 0.01,
+        "the view went blank after the error: {covered}"
+    );
+
+    // A Rust panic is reported on the page instead of a frozen canvas.
+    driver
+        .execute("window.umr.handle.debug_panic();", &[])
+        .expect("request a panic");
+    let started = Instant::now();
+    loop {
+        let shown = driver
+            .execute(
+                "const e = document.getElementById('umr-panic'); \
+                 return e && !e.hidden ? e.textContent : null;",
+                &[],
+            )
+            .unwrap_or(Value::Null);
+        if let Some(text) = shown.as_str() {
+            assert!(text.contains("panic requested by the page"), "{text}");
+            break;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(30),
+            "no panic message on the page\nconsole:\n{}",
+            driver.console()
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let panicked = driver
+        .execute("return window.umr.handle.has_panicked();", &[])
+        .expect("has_panicked");
+    assert_eq!(panicked, Value::Bool(true));
+    let _ = std::fs::remove_dir_all(&dir);
+}

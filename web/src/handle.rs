@@ -1,0 +1,199 @@
+//! The page's handle on the viewer (`new WebHandle()` in JavaScript): it starts eframe's web
+//! runner on a canvas (wgpu on WebGPU where the browser has it, else WebGL2), hands files from
+//! the page to the viewer, reports the viewer's state as JSON, and shows a Rust panic on the page
+//! (element `#umr-panic`) instead of leaving a frozen canvas.
+
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use eframe::wasm_bindgen::JsCast as _;
+use umr_app::viewer::inbox::FileInbox;
+use umr_app::viewer::{ViewerApp, ViewerState};
+use wasm_bindgen::prelude::{JsValue, wasm_bindgen};
+
+use crate::status::PageStatus;
+
+/// Id of the page element that shows a panic.
+pub const PANIC_ELEMENT_ID: &str = "umr-panic";
+/// Id of the page's `<input type="file">` that the "Open file..." button opens.
+pub const FILE_INPUT_ID: &str = "umr-file-input";
+
+/// What the handle and the running app share (the page is single-threaded).
+#[derive(Default)]
+struct Shared {
+    inbox: FileInbox,
+    ctx: Option<egui::Context>,
+    status: PageStatus,
+    panic_requested: bool,
+}
+
+/// The running viewer, as JavaScript sees it.
+#[wasm_bindgen]
+pub struct WebHandle {
+    runner: eframe::WebRunner,
+    shared: Rc<RefCell<Shared>>,
+}
+
+#[wasm_bindgen]
+impl WebHandle {
+    /// Install the panic reporting and the console logger; nothing runs until [`Self::start`].
+    #[wasm_bindgen(constructor)]
+    #[must_use]
+    #[allow(clippy::new_without_default)]
+    pub fn new() -> Self {
+        install_panic_banner();
+        // A second handle on the same page finds the logger installed; that is fine.
+        let _ = eframe::WebLogger::init(log::LevelFilter::Warn);
+        Self {
+            runner: eframe::WebRunner::new(),
+            shared: Rc::new(RefCell::new(Shared::default())),
+        }
+    }
+
+    /// Start the viewer on `canvas`.
+    pub async fn start(&self, canvas: web_sys::HtmlCanvasElement) -> Result<(), JsValue> {
+        let shared = Rc::clone(&self.shared);
+        self.runner
+            .start(
+                canvas,
+                eframe::WebOptions::default(),
+                Box::new(move |cc| {
+                    shared.borrow_mut().ctx = Some(cc.egui_ctx.clone());
+                    Ok(Box::new(WebApp {
+                        viewer: ViewerApp::new(ViewerState::default()),
+                        shared,
+                    }))
+                }),
+            )
+            .await
+    }
+
+    /// Open an episode from bytes (the page's file picker, its bundled sample); a bad file shows
+    /// the error panel and the open episode stays.
+    pub fn open_bytes(&self, name: &str, bytes: Vec<u8>) {
+        self.deliver(name, Ok(bytes));
+    }
+
+    /// Report that the page could not get a file's bytes (e.g. the sample's HTTP status).
+    pub fn open_failed(&self, name: &str, reason: &str) {
+        self.deliver(name, Err(reason.to_string()));
+    }
+
+    /// The viewer's state as JSON: the fields of [`PageStatus`] (`episode`, `frames`, `frame`,
+    /// `rendered_frame`, `error`, `view_rect_css_px`, `backend`, `first_frame_ms`, ...).
+    #[must_use]
+    pub fn state_json(&self) -> String {
+        self.shared
+            .try_borrow()
+            .ok()
+            .and_then(|s| serde_json::to_string(&s.status).ok())
+            .unwrap_or_else(|| "null".to_string())
+    }
+
+    /// Whether Rust panicked (the viewer then stops; the page shows the message).
+    #[must_use]
+    pub fn has_panicked(&self) -> bool {
+        self.runner.has_panicked()
+    }
+
+    /// The panic message, if Rust panicked.
+    #[must_use]
+    pub fn panic_message(&self) -> Option<String> {
+        self.runner.panic_summary().map(|s| s.message())
+    }
+
+    /// Make the viewer panic in its next frame: how the browser test checks that a panic is
+    /// reported on the page rather than freezing it.
+    pub fn debug_panic(&self) {
+        if let Ok(mut shared) = self.shared.try_borrow_mut() {
+            shared.panic_requested = true;
+            if let Some(ctx) = &shared.ctx {
+                ctx.request_repaint();
+            }
+        }
+    }
+
+    /// Stop the viewer and release the canvas.
+    pub fn destroy(&self) {
+        self.runner.destroy();
+    }
+
+    fn deliver(&self, name: &str, bytes: Result<Vec<u8>, String>) {
+        let shared = self.shared.borrow();
+        shared.inbox.push(name, bytes);
+        if let Some(ctx) = &shared.ctx {
+            ctx.request_repaint();
+        }
+    }
+}
+
+/// The viewer plus what the page needs from each frame.
+struct WebApp {
+    viewer: ViewerApp,
+    shared: Rc<RefCell<Shared>>,
+}
+
+impl eframe::App for WebApp {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let (incoming, panic_requested) = {
+            let shared = self.shared.borrow();
+            (shared.inbox.drain(), shared.panic_requested)
+        };
+        assert!(
+            !panic_requested,
+            "panic requested by the page (WebHandle.debug_panic)"
+        );
+        let inbox = self.viewer.inbox();
+        for file in incoming {
+            inbox.push(&file.name, file.bytes);
+        }
+        let render_state = frame.wgpu_render_state().cloned();
+        self.viewer.show(ui, render_state.as_ref());
+        if self.viewer.take_pick_file_request() {
+            open_file_picker();
+        }
+        let now_ms = web_sys::window()
+            .and_then(|w| w.performance())
+            .map_or(0.0, |p| p.now());
+        let mut shared = self.shared.borrow_mut();
+        shared.status.update(&self.viewer, now_ms);
+        shared.status.backend = render_state
+            .as_ref()
+            .map(|r| format!("{:?}", r.adapter.get_info().backend));
+    }
+}
+
+/// Click the page's file input (allowed: the user just clicked "Open file...").
+fn open_file_picker() {
+    let input = web_sys::window()
+        .and_then(|w| w.document())
+        .and_then(|d| d.get_element_by_id(FILE_INPUT_ID))
+        .and_then(|e| e.dyn_into::<web_sys::HtmlElement>().ok());
+    if let Some(input) = input {
+        input.click();
+    } else {
+        log::error!("the page has no #{FILE_INPUT_ID} element to pick files with");
+    }
+}
+
+/// Chain a panic hook that writes the message into `#umr-panic` and unhides it; eframe's runner
+/// (installed after it) stops the app and logs the panic to the console.
+fn install_panic_banner() {
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        previous(info);
+        let Some(document) = web_sys::window().and_then(|w| w.document()) else {
+            return;
+        };
+        if let Some(element) = document.get_element_by_id(PANIC_ELEMENT_ID) {
+            element.set_text_content(Some(&format!(
+                "UMR Studio stopped: {info}. Reload the page to start again; the browser console \
+                 has the details."
+            )));
+            let _ = element.remove_attribute("hidden");
+        }
+        if let Some(body) = document.body() {
+            let _ = body.set_attribute("data-umr-panicked", "true");
+        }
+    }));
+}

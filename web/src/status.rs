@@ -1,0 +1,91 @@
+//! What the page (and the browser test) can read about the running viewer: the open episode,
+//! its frame count, the current and last drawn frame, the last error, the 3D view's rectangle on
+//! the canvas, the graphics backend, and when the first frame of an episode was drawn.
+
+use serde::Serialize;
+use umr_app::viewer::ViewerApp;
+
+/// The viewer's state as the page sees it (serialised to JSON by `WebHandle::state_json`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct PageStatus {
+    /// Source name of the open episode (`None` when none is open).
+    pub episode: Option<String>,
+    /// Frames of the open episode (0 when none).
+    pub frames: usize,
+    /// Points per frame of the open episode (0 when none).
+    pub points_per_frame: usize,
+    /// The current frame index t.
+    pub frame: usize,
+    /// The frame the 3D view last drew, if it drew one of the open episode.
+    pub rendered_frame: Option<usize>,
+    /// The error shown in the error panel, if any.
+    pub error: Option<String>,
+    /// The 3D view on the canvas, in CSS pixels: `[left, top, width, height]`.
+    pub view_rect_css_px: Option<[f32; 4]>,
+    /// The wgpu backend the page runs on (`BrowserWebGpu` or `Gl` for WebGL2).
+    pub backend: Option<String>,
+    /// `performance.now()` (ms since navigation) when the first frame of an episode was drawn.
+    pub first_frame_ms: Option<f64>,
+    /// Frames the UI has run.
+    pub ui_frames: u64,
+}
+
+impl PageStatus {
+    /// Update from the viewer after one of its frames; `now_ms` is the page clock, used for
+    /// [`Self::first_frame_ms`] the first time an episode's frame was drawn.
+    pub fn update(&mut self, app: &ViewerApp, now_ms: f64) {
+        let state = &app.state;
+        self.episode = state.episode.as_ref().map(|_| state.source.clone());
+        self.frames = state.frames();
+        self.points_per_frame = state.episode.as_ref().map_or(0, |e| e.points_per_frame());
+        self.frame = state.frame;
+        self.error.clone_from(&state.error);
+        self.ui_frames += 1;
+        let drawn = app
+            .last_render()
+            .filter(|r| r.episode_revision == state.episode_revision && state.episode.is_some());
+        self.rendered_frame = drawn.map(|r| r.frame);
+        self.view_rect_css_px = app
+            .view_rect()
+            .map(|r| [r.left(), r.top(), r.width(), r.height()]);
+        if drawn.is_some() && self.first_frame_ms.is_none() {
+            self.first_frame_ms = Some(now_ms);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::PageStatus;
+    use umr_app::viewer::{ViewerApp, ViewerState};
+
+    #[test]
+    fn reports_the_open_episode_and_the_error_and_no_drawn_frame_without_a_gpu() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/sample_lift.npz");
+        let bytes = std::fs::read(path).unwrap();
+        let mut state = ViewerState::default();
+        assert!(state.open_bytes("sample_lift.npz", &bytes));
+        state.set_frame(5);
+        assert!(!state.open_bytes("broken.npz", &bytes[..500]));
+        let app = ViewerApp::new(state);
+        let mut status = PageStatus::default();
+        status.update(&app, 12.5);
+        assert_eq!(status.episode.as_deref(), Some("sample_lift.npz"));
+        assert_eq!(status.frames, 222);
+        assert_eq!(status.points_per_frame, 4096);
+        assert_eq!(status.frame, 5);
+        assert!(
+            status
+                .error
+                .as_deref()
+                .is_some_and(|e| e.starts_with("broken.npz: "))
+        );
+        // Nothing was drawn (no GPU here), so there is no first-frame time yet.
+        assert_eq!(status.rendered_frame, None);
+        assert_eq!(status.first_frame_ms, None);
+        assert_eq!(status.ui_frames, 1);
+        let json: serde_json::Value = serde_json::to_value(&status).unwrap();
+        assert_eq!(json["frames"], 222);
+        assert!(json["error"].is_string());
+    }
+}
