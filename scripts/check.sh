@@ -57,6 +57,7 @@ site="$PWD/target/site"
 web/build.sh "$site"
 
 step "browser test (headless Chromium through chromedriver)"
-UMR_WEB_DIST="$site" cargo test -p umr_tests --test browser --locked -- --ignored --nocapture
+# --workspace keeps the feature set of the test step above, so nothing is rebuilt.
+UMR_WEB_DIST="$site" cargo test --workspace --test browser --locked -- --ignored --nocapture
 
 step "all checks passed"
