@@ -23,6 +23,40 @@ struct Cli {
     command: Option<Command>,
 }
 
+/// Arguments of `umr segment`.
+#[derive(Debug, clap::Args)]
+struct SegmentArgs {
+    /// Episode NPZ.
+    file: PathBuf,
+    /// Write the episode with the layers added (atomic; never over the input).
+    #[arg(long, required_unless_present = "eval")]
+    out: Option<PathBuf>,
+    /// Ground truth NPZ with `labels` (T, N): print recall and false-positive rates.
+    #[arg(long)]
+    eval: Option<PathBuf>,
+    /// Temporal offsets k, comma-separated (both signs are used).
+    #[arg(long, default_value = "1,2,4,8,16,31")]
+    offsets: String,
+    /// Threshold on q for the scores.
+    #[arg(long, default_value_t = 0.5)]
+    threshold: f64,
+    /// Labels of the manipulated object(s), comma-separated.
+    #[arg(long, default_value = "1")]
+    manipulated: String,
+    /// Labels not scored (robot, supports), comma-separated.
+    #[arg(long, default_value = "2,3,4")]
+    ignored: String,
+    /// Labels of objects never touched (scored like background), comma-separated.
+    #[arg(long, default_value = "")]
+    untouched: String,
+    /// Replace an existing output file.
+    #[arg(long)]
+    force: bool,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
 #[derive(Debug, Clone, Copy, ValueEnum)]
 enum CompressionArg {
     Stored,
@@ -116,6 +150,8 @@ enum Command {
         #[arg(long)]
         bench: bool,
     },
+    /// Motion-aware segmentation: write `foreground` and `cue_*` layers, score against labels.
+    Segment(SegmentArgs),
     /// Validate and rewrite an episode (atomic; never over the input).
     Convert {
         /// Input episode NPZ.
@@ -208,6 +244,7 @@ fn run(cli: Cli) -> Result<String> {
                 layer: LayerColoring {
                     name: None,
                     threshold,
+                    foreground_only: false,
                 },
                 overlay: OverlayOptions {
                     ghost_ks: commands::render::parse_ghosts(&ghosts)?,
@@ -216,6 +253,7 @@ fn run(cli: Cli) -> Result<String> {
             };
             commands::render::render(&file, &out, &request)?
         }
+        Some(Command::Segment(args)) => segment(args)?,
         Some(Command::Convert {
             input,
             output,
@@ -238,6 +276,67 @@ fn run(cli: Cli) -> Result<String> {
             commands::convert(&input, &output, &options)?
         }
     })
+}
+
+/// `umr segment`: run the teacher with a progress bar.
+fn segment(args: SegmentArgs) -> Result<String> {
+    let SegmentArgs {
+        file,
+        out,
+        eval,
+        offsets,
+        threshold,
+        manipulated,
+        ignored,
+        untouched,
+        force,
+        json,
+    } = args;
+    let options = commands::segment::SegmentOptions {
+        config: umr_core::segmentation::TeacherConfig {
+            offsets: parse_list(&offsets, "--offsets")?,
+            ..umr_core::segmentation::TeacherConfig::default()
+        },
+        out,
+        eval,
+        roles: umr_core::segmentation::LabelRoles {
+            manipulated: parse_list(&manipulated, "--manipulated")?,
+            ignored: parse_list(&ignored, "--ignored")?,
+            untouched: parse_list(&untouched, "--untouched")?,
+        },
+        threshold,
+        force,
+        json,
+    };
+    // A progress bar on stderr when it is a terminal, redrawn at every whole 2 %.
+    let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let mut shown = None;
+    let report = commands::segment::run(&file, &options, &mut |done, total| {
+        let step = (done * 50) / total.max(1);
+        if terminal && shown != Some(step) {
+            shown = Some(step);
+            eprint!(
+                "\rsegmenting [{:<50}] {done}/{total} frames",
+                "#".repeat(step)
+            );
+        }
+    });
+    if shown.is_some() {
+        eprintln!();
+    }
+    Ok(report?)
+}
+
+/// A comma-separated list of integers (empty: none).
+fn parse_list(text: &str, flag: &str) -> Result<Vec<i64>> {
+    text.split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|s| {
+            s.parse()
+                .map_err(|_| anyhow::anyhow!("{flag}: `{s}` is not an integer"))
+        })
+        .collect()
 }
 
 fn main() -> ExitCode {

@@ -405,3 +405,70 @@ fn ego_view_keeps_the_end_effector_in_place_while_the_world_moves() {
     assert!(differing > 1000, "only {differing} pixels differ");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn segment_writes_the_layers_scores_and_protects_its_input() {
+    let dir = temp_dir("segment");
+    let subset = dir.join("subset.npz");
+    // A smaller copy keeps the test quick: 1024 points per frame, labels kept.
+    let output = umr(&[
+        "convert",
+        sample().to_str().unwrap(),
+        subset.to_str().unwrap(),
+        "--max-points",
+        "1024",
+        "--force",
+    ]);
+    assert!(output.status.success(), "{output:?}");
+    let out = dir.join("segmented.npz");
+    let s = subset.to_str().unwrap();
+    let output = umr(&[
+        "segment",
+        s,
+        "--out",
+        out.to_str().unwrap(),
+        "--eval",
+        s,
+        "--json",
+        "--force",
+    ]);
+    assert!(output.status.success(), "{output:?}");
+    let json = json_of(&output);
+    let pooled = &json["scores"]["phases"][0];
+    assert_eq!(pooled["phase"], "pooled");
+    assert!(pooled["object_recall"].as_f64().unwrap() > 0.5, "{json}");
+    assert!(pooled["background_fpr"].as_f64().unwrap() < 0.05, "{json}");
+    assert!(json["comotion_queries"].as_u64().unwrap() > 0);
+    let segmented = read(&out);
+    for layer in [
+        "foreground",
+        "cue_mov",
+        "cue_app",
+        "cue_con",
+        "cue_sweep",
+        "comotion_g",
+    ] {
+        let layer = segmented
+            .layer(layer)
+            .unwrap_or_else(|| panic!("no {layer}"));
+        assert_eq!(layer.array.shape, vec![222, 1024]);
+    }
+    // Source layers, poses and points carry over unchanged.
+    let source = read(&subset);
+    assert_eq!(segmented.points(), source.points());
+    assert!(segmented.layer("labels").is_some());
+    // Never over the input, and not over an existing output without --force.
+    let before = std::fs::read(&subset).unwrap();
+    let output = umr(&["segment", s, "--out", s]);
+    assert!(!output.status.success());
+    assert_eq!(std::fs::read(&subset).unwrap(), before);
+    assert_one_line_error(
+        &umr(&["segment", s, "--out", out.to_str().unwrap()]),
+        "exists",
+    );
+    // Ground truth of the wrong shape is named.
+    assert_one_line_error(
+        &umr(&["segment", s, "--eval", sample().to_str().unwrap()]),
+        "shape",
+    );
+}

@@ -279,3 +279,65 @@ fn hovering_a_triad_picks_the_ego_trajectory_pose() {
     assert!((pc - col).hypot(pr - row) <= 10.0, "k = {k}");
     assert!(pick_triad(&state, size, [-100.0, -100.0], 10.0).is_none());
 }
+
+#[test]
+fn computing_the_foreground_adds_the_layers_and_colours_by_q() {
+    let mut harness = harness();
+    harness.run();
+    harness.state_mut().state.set_frame(30);
+    harness.get_by_label("Compute foreground").click();
+    let started = std::time::Instant::now();
+    loop {
+        harness.step();
+        if harness.state().segmentation_progress().is_none() {
+            break;
+        }
+        assert!(
+            started.elapsed() < std::time::Duration::from_mins(5),
+            "segmentation did not finish"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    harness.run();
+    let state = &harness.state().state;
+    let episode = state.episode.as_ref().unwrap();
+    for layer in ["foreground", "cue_mov", "cue_app", "cue_con", "cue_sweep"] {
+        assert!(episode.layer(layer).is_some(), "no {layer} layer");
+    }
+    // The view stays where it was and now colours by q.
+    assert_eq!(state.frame, 30);
+    assert_eq!(state.color_mode, umr_app::render::scene::ColorMode::Layer);
+    assert_eq!(state.layer_coloring.name.as_deref(), Some("foreground"));
+    harness.get_by_label_contains("foreground computed");
+    harness.get_by_label("foreground only").click();
+    harness.run();
+    assert!(harness.state().state.layer_coloring.foreground_only);
+}
+
+#[test]
+fn a_running_segmentation_can_be_cancelled() {
+    let mut harness = harness();
+    harness.run();
+    harness.get_by_label("Compute foreground").click();
+    harness.step();
+    harness.step();
+    harness.get_by_label("Cancel").click();
+    let started = std::time::Instant::now();
+    while harness.state().segmentation_progress().is_some() {
+        harness.step();
+        assert!(started.elapsed() < std::time::Duration::from_mins(1));
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    harness.run();
+    harness.get_by_label_contains("cancelled");
+    assert!(
+        harness
+            .state()
+            .state
+            .episode
+            .as_ref()
+            .unwrap()
+            .layer("cue_mov")
+            .is_none()
+    );
+}

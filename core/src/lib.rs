@@ -17,5 +17,6 @@
 pub mod episode;
 pub mod error;
 pub mod geometry;
+pub mod segmentation;
 
 pub use error::{EpisodeError, EpisodeErrorKind, GeometryError};

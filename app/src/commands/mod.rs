@@ -5,6 +5,7 @@ pub mod convert;
 pub mod flow;
 pub mod info;
 pub mod render;
+pub mod segment;
 
 pub use convert::{ConvertOptions, convert};
 pub use flow::{FlowReport, flow_report};

@@ -133,6 +133,9 @@ pub struct LayerColoring {
     pub name: Option<String>,
     /// Threshold for float layers.
     pub threshold: f64,
+    /// Show only the foreground: points whose `foreground` layer is below `threshold` are not
+    /// drawn (every point is drawn when the episode has no such layer).
+    pub foreground_only: bool,
 }
 
 impl Default for LayerColoring {
@@ -140,6 +143,7 @@ impl Default for LayerColoring {
         Self {
             name: None,
             threshold: 0.5,
+            foreground_only: false,
         }
     }
 }
@@ -180,6 +184,14 @@ pub fn cloud_instances(
     });
     let n = episode.points_per_frame();
     let range = frames.start.min(episode.frames()) * n..frames.end.min(episode.frames()) * n;
+    let hide_below = coloring
+        .foreground_only
+        .then(|| {
+            episode
+                .layer("foreground")
+                .filter(|l| l.kind() == umr_core::episode::LayerKind::Point)
+        })
+        .flatten();
     let points = &episode.points()[range.clone()];
     points
         .iter()
@@ -197,9 +209,12 @@ pub fn cloud_instances(
                 }
                 _ => height_color(p[2], lo, hi),
             };
+            // Alpha 0: the splat shader discards the point.
+            let hidden = hide_below
+                .is_some_and(|l| l.array.data.get_f64(i).unwrap_or(0.0) < coloring.threshold);
             PointInstance {
                 position: *p,
-                color,
+                color: if hidden { [0, 0, 0, 0] } else { color },
             }
         })
         .collect()

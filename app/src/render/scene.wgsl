@@ -46,7 +46,8 @@ fn vs_marker(@builtin(vertex_index) vertex_index: u32,
 
 @fragment
 fn fs_splat(in: SplatOut) -> @location(0) vec4<f32> {
-    if dot(in.corner, in.corner) > 1.0 {
+    // Outside the disc, or a hidden point (alpha 0: "foreground only").
+    if dot(in.corner, in.corner) > 1.0 || in.color.a < 0.5 {
         discard;
     }
     return in.color;

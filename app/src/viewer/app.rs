@@ -12,6 +12,7 @@ use umr_core::episode::summary::GripperEventKind;
 use umr_core::geometry::se3::rotation_distance_rad;
 
 use super::inbox::FileInbox;
+use super::segment_job::{JobState, SegmentJob};
 use super::state::ViewerState;
 use super::view3d::{View3d, handle_camera_input, handle_camera_keys, pick_point, pick_triad};
 use crate::render::camera::OrbitCamera;
@@ -31,6 +32,9 @@ pub struct ViewerApp {
     pick_file_requested: bool,
     last_render: Option<RenderedFrame>,
     view_rect: Option<egui::Rect>,
+    segment_job: Option<SegmentJob>,
+    segment_progress: Option<(usize, usize)>,
+    segment_status: Option<String>,
 }
 
 /// What the 3D view last drew: which episode (by [`ViewerState::episode_revision`]) and frame.
@@ -57,6 +61,9 @@ impl ViewerApp {
             pick_file_requested: false,
             last_render: None,
             view_rect: None,
+            segment_job: None,
+            segment_progress: None,
+            segment_status: None,
         }
     }
 
@@ -86,15 +93,130 @@ impl ViewerApp {
         self.last_render
     }
 
+    /// Start the motion-aware segmentation of the open episode (off the UI thread natively, a
+    /// frame per UI frame in the browser); a running one is cancelled first.
+    pub fn start_segmentation(&mut self) {
+        if let Some(job) = &mut self.segment_job {
+            job.cancel();
+        }
+        self.segment_job = self.state.episode.as_ref().map(|episode| {
+            SegmentJob::start(
+                std::sync::Arc::clone(episode),
+                self.state.episode_revision,
+                umr_core::segmentation::TeacherConfig::default(),
+            )
+        });
+        self.segment_progress = None;
+        self.segment_status = None;
+    }
+
+    /// Whether a segmentation is running, and its progress (frames done, frames).
+    #[must_use]
+    pub fn segmentation_progress(&self) -> Option<(usize, usize)> {
+        self.segment_job
+            .as_ref()
+            .map(|_| self.segment_progress.unwrap_or((0, self.state.frames())))
+    }
+
+    /// Check on the segmentation job; a finished one adds its layers to the open episode and
+    /// colours by q.
+    fn poll_segmentation(&mut self, ctx: &egui::Context) {
+        let Some(job) = &mut self.segment_job else {
+            return;
+        };
+        match job.poll() {
+            JobState::Running(done, total) => {
+                self.segment_progress = Some((done, total));
+                ctx.request_repaint();
+            }
+            JobState::Finished(segmentation) => {
+                let same_episode = job.episode_revision == self.state.episode_revision;
+                self.segment_job = None;
+                self.segment_progress = None;
+                match (&self.state.episode, same_episode) {
+                    (Some(episode), true) => {
+                        let mut episode = (**episode).clone();
+                        match segmentation.apply_to(&mut episode) {
+                            Ok(()) => {
+                                self.state.replace_layers(episode);
+                                self.state.color_mode = ColorMode::Layer;
+                                self.state.layer_coloring.name = Some("foreground".into());
+                                self.segment_status = Some("foreground computed".into());
+                            }
+                            Err(error) => self.state.error = Some(error.to_string()),
+                        }
+                    }
+                    _ => self.segment_status = Some("dropped: another episode is open".into()),
+                }
+            }
+            JobState::Stopped(why) => {
+                self.segment_job = None;
+                self.segment_progress = None;
+                self.segment_status = Some(why);
+            }
+        }
+    }
+
+    /// The foreground section: compute (progress, cancel), foreground only, colour by q.
+    fn foreground_ui(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Foreground");
+        let has_episode = self.state.episode.is_some();
+        let has_foreground = self
+            .state
+            .episode
+            .as_ref()
+            .is_some_and(|e| e.layer("foreground").is_some());
+        if let Some((done, total)) = self.segmentation_progress() {
+            ui.horizontal(|ui| {
+                ui.add(
+                    egui::ProgressBar::new(done as f32 / total.max(1) as f32)
+                        .desired_width(150.0)
+                        .text(format!("segmenting {done}/{total}")),
+                );
+                if ui.button("Cancel").clicked()
+                    && let Some(job) = &mut self.segment_job
+                {
+                    job.cancel();
+                }
+            });
+        } else if ui
+            .add_enabled(has_episode, egui::Button::new("Compute foreground"))
+            .on_hover_text("motion-aware segmentation (paper eqs. 6-8)")
+            .clicked()
+        {
+            self.start_segmentation();
+        }
+        if let Some(status) = &self.segment_status {
+            ui.small(status.clone());
+        }
+        if has_foreground {
+            ui.horizontal(|ui| {
+                ui.checkbox(
+                    &mut self.state.layer_coloring.foreground_only,
+                    "foreground only",
+                );
+                if ui.button("Colour by q").clicked() {
+                    self.state.color_mode = ColorMode::Layer;
+                    self.state.layer_coloring.name = Some("foreground".into());
+                }
+            });
+        }
+    }
+
     /// Draw the whole UI; `render_state` is egui's wgpu state (`None` draws no 3D view, as in
     /// UI tests without a GPU).
     pub fn show(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
         self.handle_input(ui.ctx());
+        self.poll_segmentation(ui.ctx());
         egui::Panel::top("umr_top").show(ui, |ui| self.top_bar_ui(ui));
         egui::Panel::left("umr_controls")
             .default_size(260.0)
             .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| self.controls_ui(ui));
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    self.controls_ui(ui);
+                    ui.separator();
+                    self.foreground_ui(ui);
+                });
             });
         egui::Panel::bottom("umr_timeline").show(ui, |ui| self.timeline_ui(ui));
         egui::Panel::bottom("umr_plots")

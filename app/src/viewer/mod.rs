@@ -3,6 +3,7 @@
 pub mod app;
 pub mod inbox;
 pub mod recent;
+pub mod segment_job;
 pub mod state;
 pub mod view3d;
 

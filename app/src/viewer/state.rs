@@ -153,6 +153,14 @@ impl ViewerState {
         self.recompute_chunk();
     }
 
+    /// Replace the open episode by a version of itself with added or changed layers (the same
+    /// frames, points and poses, e.g. after segmentation): frame, camera and playback stay.
+    pub fn replace_layers(&mut self, episode: Episode) {
+        self.episode = Some(Arc::new(episode));
+        self.episode_revision += 1;
+        self.overlay_revision += 1;
+    }
+
     /// Go to frame `t` (clamped).
     pub fn set_frame(&mut self, t: usize) {
         let last = self.frames().saturating_sub(1);

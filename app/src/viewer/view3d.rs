@@ -107,6 +107,7 @@ impl View3d {
         let size = [size[0].clamp(1, max_px), size[1].clamp(1, max_px)];
         if self.uploaded_episode != state.episode_revision
             || self.uploaded_color_mode != state.color_mode
+            || self.uploaded_coloring != state.layer_coloring
         {
             self.uploaded_episode = state.episode_revision;
             self.uploaded_color_mode = state.color_mode;

@@ -1,0 +1,151 @@
+//! Motion-aware segmentation run from the viewer without freezing it: natively on a worker
+//! thread (frames in parallel), in the browser a few frames per UI frame on the page's thread.
+//! Either way it reports progress and can be cancelled; the result arrives as a
+//! [`Segmentation`] for the episode it was started on.
+
+use std::sync::Arc;
+
+use umr_core::episode::Episode;
+use umr_core::segmentation::{Segmentation, TeacherConfig, TeacherRun};
+
+/// What a poll of the job found.
+#[derive(Debug)]
+pub enum JobState {
+    /// Still running: frames done and frames in all.
+    Running(usize, usize),
+    /// Done.
+    Finished(Box<Segmentation>),
+    /// Cancelled, or the worker failed.
+    Stopped(String),
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+mod imp {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    use std::sync::{Arc, mpsc};
+
+    use super::{Episode, JobState, TeacherConfig, TeacherRun};
+    use umr_core::segmentation::Segmentation;
+
+    pub struct Inner {
+        done: Arc<AtomicUsize>,
+        total: usize,
+        cancel: Arc<AtomicBool>,
+        result: mpsc::Receiver<Option<Segmentation>>,
+    }
+
+    impl Inner {
+        pub fn start(episode: Arc<Episode>, config: TeacherConfig) -> Self {
+            let done = Arc::new(AtomicUsize::new(0));
+            let cancel = Arc::new(AtomicBool::new(false));
+            let (send, result) = mpsc::channel();
+            let total = episode.frames();
+            let (worker_done, worker_cancel) = (Arc::clone(&done), Arc::clone(&cancel));
+            std::thread::spawn(move || {
+                let mut run = TeacherRun::new(episode, config);
+                loop {
+                    if worker_cancel.load(Ordering::Relaxed) {
+                        let _ = send.send(None);
+                        return;
+                    }
+                    let finished = run.step(4);
+                    worker_done.store(run.progress().0, Ordering::Relaxed);
+                    if finished {
+                        break;
+                    }
+                }
+                let _ = send.send(Some(run.finish()));
+            });
+            Self {
+                done,
+                total,
+                cancel,
+                result,
+            }
+        }
+
+        pub fn poll(&mut self) -> JobState {
+            match self.result.try_recv() {
+                Ok(Some(segmentation)) => JobState::Finished(Box::new(segmentation)),
+                Ok(None) => JobState::Stopped("cancelled".into()),
+                Err(mpsc::TryRecvError::Empty) => {
+                    JobState::Running(self.done.load(Ordering::Relaxed), self.total)
+                }
+                Err(mpsc::TryRecvError::Disconnected) => {
+                    JobState::Stopped("the segmentation worker stopped unexpectedly".into())
+                }
+            }
+        }
+
+        pub fn cancel(&mut self) {
+            self.cancel.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+#[cfg(target_arch = "wasm32")]
+mod imp {
+    use std::sync::Arc;
+
+    use super::{Episode, JobState, TeacherConfig, TeacherRun};
+
+    pub struct Inner {
+        run: Option<TeacherRun>,
+    }
+
+    impl Inner {
+        pub fn start(episode: Arc<Episode>, config: TeacherConfig) -> Self {
+            Self {
+                run: Some(TeacherRun::new(episode, config)),
+            }
+        }
+
+        /// One frame of work per UI frame keeps the page responsive.
+        pub fn poll(&mut self) -> JobState {
+            let Some(run) = self.run.as_mut() else {
+                return JobState::Stopped("cancelled".into());
+            };
+            if run.step(1) {
+                match self.run.take() {
+                    Some(run) => JobState::Finished(Box::new(run.finish())),
+                    None => JobState::Stopped("cancelled".into()),
+                }
+            } else {
+                let (done, total) = run.progress();
+                JobState::Running(done, total)
+            }
+        }
+
+        pub fn cancel(&mut self) {
+            self.run = None;
+        }
+    }
+}
+
+/// A segmentation in progress for one episode.
+pub struct SegmentJob {
+    /// The episode revision it was started for (a result for another episode is dropped).
+    pub episode_revision: u64,
+    inner: imp::Inner,
+}
+
+impl SegmentJob {
+    /// Start segmenting `episode`.
+    #[must_use]
+    pub fn start(episode: Arc<Episode>, episode_revision: u64, config: TeacherConfig) -> Self {
+        Self {
+            episode_revision,
+            inner: imp::Inner::start(episode, config),
+        }
+    }
+
+    /// Progress, or the result.
+    pub fn poll(&mut self) -> JobState {
+        self.inner.poll()
+    }
+
+    /// Ask the job to stop; the next poll reports it stopped.
+    pub fn cancel(&mut self) {
+        self.inner.cancel();
+    }
+}

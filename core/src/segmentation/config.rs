@@ -1,0 +1,84 @@
+//! The teacher's settings, with the reason for every default. Distances are metres, angles
+//! radians; none of them is fitted to a particular dataset.
+
+use serde::Serialize;
+
+/// How g aggregates the weighted gaps of the offsets of one point (eq. 7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Aggregation {
+    /// The mean of the `n` largest `w·gap` (the official code: n = 3). A point needs only a few
+    /// offsets of clear co-motion, so a grasp or release inside the window does not cancel it.
+    MeanOfLargest(usize),
+    /// The plain weighted sum of eq. 7 divided by the number of offsets.
+    Mean,
+}
+
+/// Settings of the motion-aware segmentation teacher.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TeacherConfig {
+    /// Temporal offsets k (both signs are used); offsets leaving the episode are dropped.
+    pub offsets: Vec<i64>,
+    /// ε of the normalised gap (m): below this scale two residuals are not told apart; 5 mm,
+    /// as in the official code, is the depth noise of common RGB-D sensors.
+    pub epsilon_m: f64,
+    /// Motion weight `w = sigmoid((|Δt| + rotation_scale_m·θ − motion_floor_m) / motion_softness_m)`:
+    /// metres of motion one radian counts as (0.08 m: a point 8 cm from the grip site moves
+    /// 8 cm per radian).
+    pub rotation_scale_m: f64,
+    /// Motion at which the weight is one half (1.5 cm).
+    pub motion_floor_m: f64,
+    /// Softness of the weight's step (5 mm).
+    pub motion_softness_m: f64,
+    /// How the offsets are aggregated into g.
+    pub aggregation: Aggregation,
+    /// `e_mov = smoothstep(g_low, g_high, g)`: g below `g_low` is no evidence, above `g_high`
+    /// full evidence. The midpoint 0.3 is reached by a gap of 1/3 at full weight, i.e. when the
+    /// static hypothesis leaves a residual twice that of the co-moving one.
+    pub g_low: f64,
+    /// See [`Self::g_low`].
+    pub g_high: f64,
+    /// Points farther than this from the grip site are never part of what the gripper holds
+    /// (0.3 m: larger than any object a parallel gripper carries).
+    pub reach_m: f64,
+    /// Proximity scale of the interaction cues, in units of the cloud's sampling spacing: a
+    /// point within `proximity_spacings` spacings of the held object's points scores 1, and the
+    /// score falls to 0 at twice that.
+    pub proximity_spacings: f64,
+    /// The held object sweeps a point only where it moves: carried frames closer than this to
+    /// the grasp or the release pose of the end-effector do not sweep (2 cm).
+    pub sweep_rest_m: f64,
+}
+
+impl Default for TeacherConfig {
+    fn default() -> Self {
+        Self {
+            offsets: vec![1, 2, 4, 8, 16, 31],
+            epsilon_m: 0.005,
+            rotation_scale_m: 0.08,
+            motion_floor_m: 0.015,
+            motion_softness_m: 0.005,
+            aggregation: Aggregation::MeanOfLargest(3),
+            g_low: 0.15,
+            g_high: 0.45,
+            reach_m: 0.3,
+            proximity_spacings: 1.0,
+            sweep_rest_m: 0.02,
+        }
+    }
+}
+
+impl TeacherConfig {
+    /// The signed offsets, `−k` and `+k` for every configured k (deduplicated, no 0).
+    #[must_use]
+    pub fn signed_offsets(&self) -> Vec<i64> {
+        let mut all: Vec<i64> = self
+            .offsets
+            .iter()
+            .filter(|&&k| k != 0)
+            .flat_map(|&k| [-k.abs(), k.abs()])
+            .collect();
+        all.sort_unstable();
+        all.dedup();
+        all
+    }
+}

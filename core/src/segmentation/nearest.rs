@@ -1,0 +1,152 @@
+//! Nearest-neighbour distances in one frame's cloud: a kiddo k-d tree (immutable, f32), built
+//! once per frame and reused for every temporal offset and cue.
+
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+
+/// A cloud with its k-d tree.
+pub struct CloudTree {
+    tree: Option<ImmutableKdTree<f32, 3>>,
+    len: usize,
+}
+
+impl CloudTree {
+    /// Build the tree of `points` (an empty cloud gives a tree that finds nothing).
+    #[must_use]
+    pub fn new(points: &[[f32; 3]]) -> Self {
+        Self {
+            tree: ImmutableKdTree::new_from_slice(points).ok(),
+            len: points.len(),
+        }
+    }
+
+    /// Number of points in the tree.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the tree holds no point.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.tree.is_none() || self.len == 0
+    }
+
+    /// Euclidean distance (m) from `p` to the nearest point of the cloud; `f32::INFINITY` when
+    /// the cloud is empty.
+    ///
+    /// ```
+    /// use umr_core::segmentation::nearest::CloudTree;
+    /// let tree = CloudTree::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]);
+    /// assert!((tree.nearest_distance_m([0.9, 0.0, 0.0]) - 0.1).abs() < 1e-6);
+    /// ```
+    #[must_use]
+    pub fn nearest_distance_m(&self, p: [f32; 3]) -> f32 {
+        match &self.tree {
+            Some(tree) if self.len > 0 => tree
+                .query(&p)
+                .nearest_one::<SquaredEuclidean<f32>>()
+                .execute()
+                .distance
+                .sqrt(),
+            _ => f32::INFINITY,
+        }
+    }
+}
+
+impl CloudTree {
+    /// Distance (m) to the nearest point if one lies within `radius_m`, else `None`: a bounded
+    /// search, much faster than [`Self::nearest_distance_m`] for points far from the cloud.
+    #[must_use]
+    pub fn nearest_within_m(&self, p: [f32; 3], radius_m: f32) -> Option<f32> {
+        let tree = self.tree.as_ref().filter(|_| self.len > 0)?;
+        tree.query(&p)
+            .nearest_n::<SquaredEuclidean<f32>>(std::num::NonZero::<usize>::MIN)
+            .within(radius_m * radius_m)
+            .execute()
+            .first()
+            .map(|r| r.distance.sqrt())
+    }
+}
+
+/// An order of `points` that keeps neighbours together (Morton order of a 1 mm-ish grid over
+/// their bounding box): querying a tree in this order reuses the cache between queries.
+#[must_use]
+pub fn spatial_order(points: &[[f32; 3]]) -> Vec<u32> {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for p in points {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let scale: Vec<f32> = (0..3)
+        .map(|a| {
+            let extent = hi[a] - lo[a];
+            if extent > 0.0 { 1023.0 / extent } else { 0.0 }
+        })
+        .collect();
+    let spread = |v: u64| {
+        // Interleave the 10 low bits of v with two zero bits each.
+        let mut out = 0u64;
+        for b in 0..10 {
+            out |= ((v >> b) & 1) << (3 * b);
+        }
+        out
+    };
+    let mut keyed: Vec<(u64, u32)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            // Clamped to [0, 1023] first, so the cast keeps the value.
+            #[allow(clippy::cast_sign_loss)]
+            let cell = |a: usize| ((p[a] - lo[a]) * scale[a]).clamp(0.0, 1023.0) as u64;
+            let key = spread(cell(0)) | (spread(cell(1)) << 1) | (spread(cell(2)) << 2);
+            (key, u32::try_from(i).unwrap_or(u32::MAX))
+        })
+        .collect();
+    keyed.sort_unstable_by_key(|&(key, _)| key);
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// The nearest-neighbour distance by brute force (the reference the tree is tested against).
+#[must_use]
+pub fn brute_force_nearest_distance_m(points: &[[f32; 3]], p: [f32; 3]) -> f32 {
+    points
+        .iter()
+        .map(|q| {
+            let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+            d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        })
+        .fold(f32::INFINITY, f32::min)
+        .sqrt()
+}
+
+/// Median distance from a point of `points` to its nearest other point: the cloud's sampling
+/// spacing. Uses at most `max_samples` evenly spaced points; `None` for fewer than 2 points.
+#[must_use]
+pub fn median_spacing_m(points: &[[f32; 3]], max_samples: usize) -> Option<f32> {
+    if points.len() < 2 {
+        return None;
+    }
+    let tree = ImmutableKdTree::<f32, 3>::new_from_slice(points).ok()?;
+    let step = (points.len() / max_samples.max(1)).max(1);
+    let two = std::num::NonZero::new(2usize)?;
+    let mut distances: Vec<f32> = points
+        .iter()
+        .step_by(step)
+        .filter_map(|p| {
+            tree.query(p)
+                .nearest_n::<SquaredEuclidean<f32>>(two)
+                .execute()
+                .get(1)
+                .map(|r| r.distance.sqrt())
+        })
+        .collect();
+    if distances.is_empty() {
+        return None;
+    }
+    let mid = distances.len() / 2;
+    let (_, median, _) = distances.select_nth_unstable_by(mid, f32::total_cmp);
+    Some(*median)
+}

@@ -1,0 +1,203 @@
+//! The motion-aware segmentation teacher, end to end: clouds in their end-effector frames with
+//! one k-d tree each, g for every frame (eq. 7; frames in parallel natively, or a few at a time
+//! through [`TeacherRun::step`] so that a browser page stays responsive), then the cues and the
+//! fused foreground q (eq. 8), written back as per-point layers.
+
+use std::sync::Arc;
+
+use super::comotion::{EgoClouds, co_motion_frame};
+use super::config::TeacherConfig;
+use super::cues::{Cues, cues, fuse};
+use crate::episode::npy::{ArrayData, NpyArray};
+use crate::episode::{Episode, Layer};
+use crate::error::EpisodeErrorKind;
+
+/// Layer names the teacher writes.
+pub const FOREGROUND_LAYER: &str = "foreground";
+/// Co-motion cue layer.
+pub const CUE_MOV_LAYER: &str = "cue_mov";
+/// Approach cue layer.
+pub const CUE_APP_LAYER: &str = "cue_app";
+/// Contact cue layer.
+pub const CUE_CON_LAYER: &str = "cue_con";
+/// Tool-sweep cue layer.
+pub const CUE_SWEEP_LAYER: &str = "cue_sweep";
+/// The raw co-motion evidence g (eq. 7), for inspection and comparison.
+pub const COMOTION_LAYER: &str = "comotion_g";
+
+/// Why a segmentation did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum SegmentationError {
+    /// The progress callback asked to stop.
+    #[error("segmentation cancelled after {done} of {total} frames")]
+    Cancelled {
+        /// Frames finished.
+        done: usize,
+        /// Frames in all.
+        total: usize,
+    },
+    /// The result could not be added to the episode.
+    #[error("cannot add the segmentation layers: {0}")]
+    Layer(#[from] EpisodeErrorKind),
+}
+
+/// The teacher's output for one episode: per point and frame (frame-major, T·N).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segmentation {
+    /// T.
+    pub frames: usize,
+    /// N.
+    pub points_per_frame: usize,
+    /// Co-motion evidence g (eq. 7).
+    pub g: Vec<f32>,
+    /// The cues.
+    pub cues: Cues,
+    /// The fused foreground q (eq. 8).
+    pub foreground: Vec<f32>,
+}
+
+impl Segmentation {
+    /// The layers `foreground`, `cue_mov`, `cue_app`, `cue_con`, `cue_sweep` and `comotion_g`
+    /// (float32 (T, N)).
+    #[must_use]
+    pub fn layers(&self) -> Vec<Layer> {
+        let shape = vec![self.frames, self.points_per_frame];
+        [
+            (FOREGROUND_LAYER, &self.foreground),
+            (CUE_MOV_LAYER, &self.cues.mov),
+            (CUE_APP_LAYER, &self.cues.app),
+            (CUE_CON_LAYER, &self.cues.con),
+            (CUE_SWEEP_LAYER, &self.cues.sweep),
+            (COMOTION_LAYER, &self.g),
+        ]
+        .into_iter()
+        .map(|(name, values)| Layer {
+            name: name.to_string(),
+            array: NpyArray {
+                shape: shape.clone(),
+                data: ArrayData::F32(values.clone()),
+            },
+        })
+        .collect()
+    }
+
+    /// Add (or replace) the layers in `episode`.
+    pub fn apply_to(&self, episode: &mut Episode) -> Result<(), SegmentationError> {
+        for layer in self.layers() {
+            episode.set_layer(layer)?;
+        }
+        Ok(())
+    }
+}
+
+/// A segmentation in progress: build it, call [`Self::step`] until it returns `true`, then
+/// [`Self::finish`].
+pub struct TeacherRun {
+    episode: Arc<Episode>,
+    config: TeacherConfig,
+    clouds: EgoClouds,
+    g: Vec<f32>,
+    next_frame: usize,
+}
+
+impl TeacherRun {
+    /// Express the clouds in their end-effector frames and build the trees.
+    #[must_use]
+    pub fn new(episode: Arc<Episode>, config: TeacherConfig) -> Self {
+        let clouds = EgoClouds::new(&episode);
+        Self {
+            g: Vec::with_capacity(episode.frames() * episode.points_per_frame()),
+            episode,
+            config,
+            clouds,
+            next_frame: 0,
+        }
+    }
+
+    /// Nearest-neighbour queries the co-motion evidence of all frames takes (two per point and
+    /// offset inside the episode).
+    #[must_use]
+    pub fn comotion_queries(&self) -> usize {
+        let frames = self.episode.frames();
+        (0..frames)
+            .map(|t| super::comotion::offset_targets(t, frames, &self.config).len())
+            .sum::<usize>()
+            * 2
+            * self.episode.points_per_frame()
+    }
+
+    /// Frames whose g is done, and frames in all.
+    #[must_use]
+    pub fn progress(&self) -> (usize, usize) {
+        (self.next_frame, self.episode.frames())
+    }
+
+    /// Compute g for up to `max_frames` more frames (in parallel with the `parallel` feature);
+    /// `true` when every frame is done.
+    pub fn step(&mut self, max_frames: usize) -> bool {
+        let end = self
+            .next_frame
+            .saturating_add(max_frames.max(1))
+            .min(self.episode.frames());
+        let range = self.next_frame..end;
+        #[cfg(feature = "parallel")]
+        let parts: Vec<Vec<f32>> = {
+            use rayon::prelude::*;
+            range
+                .into_par_iter()
+                .map(|t| co_motion_frame(&self.clouds, t, &self.config))
+                .collect()
+        };
+        #[cfg(not(feature = "parallel"))]
+        let parts: Vec<Vec<f32>> = range
+            .map(|t| co_motion_frame(&self.clouds, t, &self.config))
+            .collect();
+        for part in parts {
+            self.g.extend(part);
+        }
+        self.next_frame = end;
+        self.next_frame == self.episode.frames()
+    }
+
+    /// The cues and q (computes the frames still missing first).
+    #[must_use]
+    pub fn finish(mut self) -> Segmentation {
+        while self.next_frame < self.episode.frames() {
+            self.step(usize::MAX);
+        }
+        let cues = cues(&self.clouds, &self.g, self.episode.gripper(), &self.config);
+        let foreground = (0..self.g.len())
+            .map(|k| fuse(&[cues.mov[k], cues.app[k], cues.con[k], cues.sweep[k]]))
+            .collect();
+        Segmentation {
+            frames: self.episode.frames(),
+            points_per_frame: self.episode.points_per_frame(),
+            g: self.g,
+            cues,
+            foreground,
+        }
+    }
+}
+
+/// Segment `episode`; `progress(done, total)` is called between batches of frames and stops the
+/// run when it returns `false`.
+pub fn segment(
+    episode: Arc<Episode>,
+    config: &TeacherConfig,
+    progress: &mut dyn FnMut(usize, usize) -> bool,
+) -> Result<Segmentation, SegmentationError> {
+    let mut run = TeacherRun::new(episode, config.clone());
+    let batch = 8;
+    loop {
+        let (done, total) = run.progress();
+        if !progress(done, total) {
+            return Err(SegmentationError::Cancelled { done, total });
+        }
+        if run.step(batch) {
+            break;
+        }
+    }
+    let (done, total) = run.progress();
+    progress(done, total);
+    Ok(run.finish())
+}

@@ -1,0 +1,256 @@
+//! Motion-aware segmentation: the k-d tree against brute force, the laws of the co-motion
+//! evidence g on synthetic episodes, the teacher's quality on a synthetic pick-and-place with
+//! a second, untouched object, and on every shared robosuite episode against its ground truth.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::sync::Arc;
+
+use umr_core::episode::subsample::SplitMix64;
+use umr_core::segmentation::comotion::{EgoClouds, co_motion_frame, residuals};
+use umr_core::segmentation::nearest::{CloudTree, brute_force_nearest_distance_m};
+use umr_core::segmentation::{LabelRoles, TeacherConfig, evaluate, segment};
+use umr_tests::scenes::{self, GRIPPER, PICKED, UNTOUCHED};
+
+fn random_cloud(rng: &mut SplitMix64, n: usize, scale: f32) -> Vec<[f32; 3]> {
+    let mut u = || (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32 * scale;
+    (0..n).map(|_| [u(), u(), u() * 0.3]).collect()
+}
+
+#[test]
+fn tree_distances_equal_brute_force_on_seeded_random_clouds() {
+    for seed in 0..5 {
+        let mut rng = SplitMix64::new(seed);
+        let cloud = random_cloud(&mut rng, 500 + 300 * seed as usize, 1.0);
+        let tree = CloudTree::new(&cloud);
+        for q in random_cloud(&mut rng, 400, 1.6) {
+            let exact = brute_force_nearest_distance_m(&cloud, q);
+            let fast = tree.nearest_distance_m(q);
+            assert!(
+                (exact - fast).abs() <= 1e-6,
+                "seed {seed}: {q:?}: {exact} vs {fast}"
+            );
+            let bounded = tree.nearest_within_m(q, 0.05);
+            assert_eq!(bounded.is_some(), exact <= 0.05, "{q:?}");
+        }
+    }
+    assert!(
+        CloudTree::new(&[])
+            .nearest_distance_m([0.0; 3])
+            .is_infinite()
+    );
+}
+
+#[test]
+fn co_moving_and_static_residuals_equal_brute_force() {
+    let episode = scenes::attached_and_static_blobs(12, 60, 0.01, 3);
+    let clouds = EgoClouds::new(&episode);
+    for (t, target) in [(0, 4), (5, 1), (11, 3)] {
+        // In E_{t+k}: the cloud of t+k, and the point moved as if static in the world.
+        let delta = clouds.world_from_ee[t].inverse() * clouds.world_from_ee[target];
+        for point in [0, 17, 59, 60, 99, 119] {
+            let x = clouds.clouds[t][point];
+            let p = nalgebra::Point3::new(f64::from(x[0]), f64::from(x[1]), f64::from(x[2]));
+            let moved = delta.inverse() * p;
+            let moved = [moved.x as f32, moved.y as f32, moved.z as f32];
+            let (d_mov, d_sta) = residuals(&clouds, t, target, point);
+            let target_cloud = &clouds.clouds[target];
+            assert!((d_mov - brute_force_nearest_distance_m(target_cloud, x)).abs() < 1e-6);
+            assert!((d_sta - brute_force_nearest_distance_m(target_cloud, moved)).abs() < 1e-5);
+        }
+    }
+}
+
+fn mean(values: &[f32]) -> f32 {
+    values.iter().sum::<f32>() / values.len() as f32
+}
+
+#[test]
+fn attached_points_get_g_near_its_upper_bound_and_static_points_near_the_lower() {
+    let config = TeacherConfig::default();
+    // 6 cm per frame: every offset moves the blobs by more than their 4 cm diameter, so w ≈ 1
+    // and |gap| is large for all of them.
+    let fast = scenes::attached_and_static_blobs(40, 80, 0.06, 7);
+    let clouds = EgoClouds::new(&fast);
+    for t in [0, 10, 20, 39] {
+        let g = co_motion_frame(&clouds, t, &config);
+        let (attached, world_static) = g.split_at(80);
+        assert!(
+            mean(attached) > 0.8,
+            "frame {t}: attached mean g {}",
+            mean(attached)
+        );
+        assert!(attached.iter().all(|&v| v > 0.5), "frame {t}: {attached:?}");
+        assert!(
+            mean(world_static) < -0.7,
+            "frame {t}: static mean g {}",
+            mean(world_static)
+        );
+        assert!(world_static.iter().all(|&v| v < -0.4), "frame {t}");
+    }
+    // 1.2 cm per frame: at least 3 offsets (4, 8, 16, 31) see more than 3 cm. The mean of the
+    // 3 largest still puts attached points near the top. Static points stay around 0: their
+    // largest values come from the offsets with little motion, where sampling noise decides the
+    // sign, so they never reach the midpoint of e_mov (e_mov < 0.5).
+    let slow = scenes::attached_and_static_blobs(70, 80, 0.012, 9);
+    let clouds = EgoClouds::new(&slow);
+    for t in [0, 35, 69] {
+        let g = co_motion_frame(&clouds, t, &config);
+        let (attached, world_static) = g.split_at(80);
+        assert!(
+            mean(attached) > 0.8,
+            "frame {t}: attached mean g {}",
+            mean(attached)
+        );
+        assert!(
+            mean(world_static) < 0.05,
+            "frame {t}: static mean g {}",
+            mean(world_static)
+        );
+        let e_mov_half = f64::midpoint(config.g_low, config.g_high) as f32;
+        assert!(
+            world_static.iter().all(|&v| v < e_mov_half),
+            "frame {t}: {world_static:?}"
+        );
+    }
+}
+
+#[test]
+fn g_is_zero_where_the_end_effector_does_not_move() {
+    let still = scenes::attached_and_static_blobs(20, 50, 0.0, 11);
+    // The blobs are resampled every frame, so only Δ = I (not the data) makes g vanish.
+    let mut parts = still.parts().clone();
+    let pose = parts.ee_pose[0];
+    parts.ee_pose.iter_mut().for_each(|p| *p = pose);
+    let still = umr_core::episode::Episode::new(parts).unwrap();
+    let clouds = EgoClouds::new(&still);
+    for t in 0..20 {
+        assert!(
+            co_motion_frame(&clouds, t, &TeacherConfig::default())
+                .iter()
+                .all(|&g| g == 0.0)
+        );
+    }
+}
+
+#[test]
+fn offsets_outside_the_episode_are_dropped_not_clamped() {
+    use umr_core::segmentation::comotion::offset_targets;
+    let config = TeacherConfig::default();
+    assert_eq!(offset_targets(0, 10, &config), vec![1, 2, 4, 8]);
+    assert_eq!(offset_targets(9, 10, &config), vec![1, 5, 7, 8]);
+    assert_eq!(offset_targets(0, 1, &config), Vec::<usize>::new());
+    // A one-frame episode has no offset at all: g is 0, not an error.
+    let one = scenes::attached_and_static_blobs(1, 10, 0.0, 1);
+    let g = co_motion_frame(&EgoClouds::new(&one), 0, &config);
+    assert_eq!(g, vec![0.0; 20]);
+}
+
+#[test]
+fn synthetic_pick_and_place_with_an_untouched_second_object() {
+    for (seed, pick, place, other) in [
+        (1, [0.10, 0.00], [-0.10, -0.15], [-0.15, 0.12]),
+        (2, [-0.20, 0.10], [0.15, 0.05], [0.05, -0.20]),
+    ] {
+        let scene = scenes::pick_and_place(100, pick, place, other, seed);
+        let episode = Arc::new(scene.episode);
+        let segmentation = segment(
+            Arc::clone(&episode),
+            &TeacherConfig::default(),
+            &mut |_, _| true,
+        )
+        .unwrap();
+        let roles = LabelRoles {
+            manipulated: vec![PICKED],
+            ignored: vec![GRIPPER],
+            untouched: vec![UNTOUCHED],
+        };
+        let scores = evaluate(
+            &segmentation.foreground,
+            &scene.labels,
+            episode.points_per_frame(),
+            episode.gripper(),
+            &roles,
+            0.5,
+        );
+        let pooled = scores.phase("pooled").unwrap();
+        assert!(
+            pooled.object_recall.unwrap() >= 0.85,
+            "seed {seed}: {pooled:?}"
+        );
+        assert!(
+            pooled.background_fpr.unwrap() <= 0.02,
+            "seed {seed}: {pooled:?}"
+        );
+        assert!(
+            pooled.untouched_fpr.unwrap() <= 0.05,
+            "seed {seed}: {pooled:?}"
+        );
+        for phase in ["pre_grasp", "carried", "post_release"] {
+            let p = scores.phase(phase).unwrap();
+            assert!(p.frames > 0 && p.object_points > 0, "{phase}: {p:?}");
+        }
+    }
+}
+
+#[test]
+fn cancelling_stops_the_run() {
+    let episode = Arc::new(scenes::attached_and_static_blobs(30, 20, 0.01, 5));
+    let mut calls = 0;
+    let result = segment(episode, &TeacherConfig::default(), &mut |done, _| {
+        calls += 1;
+        done == 0
+    });
+    assert!(matches!(
+        result,
+        Err(umr_core::segmentation::SegmentationError::Cancelled { done: 8, total: 30 })
+    ));
+    assert_eq!(calls, 2);
+}
+
+#[test]
+fn shared_robosuite_episodes_meet_the_quality_targets() {
+    for index in 0..3 {
+        let path = umr_tests::shared_episode_path(index);
+        let episode = Arc::new(umr_core::episode::read_npz_file(&path).unwrap());
+        let truth = std::fs::read(umr_tests::shared_truth_path(index)).unwrap();
+        let arrays = umr_core::episode::npz::read_npz_arrays(&truth).unwrap();
+        let labels: Vec<i64> = arrays
+            .iter()
+            .find(|(k, _)| k == "labels")
+            .unwrap()
+            .1
+            .data
+            .to_f64_vec()
+            .unwrap()
+            .into_iter()
+            .map(|v| v as i64)
+            .collect();
+        let segmentation = segment(
+            Arc::clone(&episode),
+            &TeacherConfig::default(),
+            &mut |_, _| true,
+        )
+        .unwrap();
+        let scores = evaluate(
+            &segmentation.foreground,
+            &labels,
+            episode.points_per_frame(),
+            episode.gripper(),
+            &LabelRoles::robosuite_lift(),
+            0.5,
+        );
+        let pooled = scores.phase("pooled").unwrap();
+        println!("{}: {scores:?}", path.display());
+        assert!(
+            pooled.object_recall.unwrap() >= 0.85,
+            "{}: {pooled:?}",
+            path.display()
+        );
+        assert!(
+            pooled.background_fpr.unwrap() <= 0.02,
+            "{}: {pooled:?}",
+            path.display()
+        );
+    }
+}
