@@ -1,7 +1,8 @@
 //! The browser build in a real headless Chromium: the site that `web/build.sh` made is served
 //! on 127.0.0.1 and driven through chromedriver. The page loads the bundled sample, the canvas
 //! shows the cloud, the step key advances the frame, a corrupted file shows the error panel and
-//! the open episode stays, and a Rust panic is reported on the page.
+//! the open episode stays, the segmentation teacher runs in the page, and a Rust panic is
+//! reported on the page.
 //!
 //! Needs the built site (`$UMR_WEB_DIST`, else `<workspace>/dist`) and Debian's `chromium` and
 //! `chromium-driver`, so it is ignored by a plain `cargo test`; `scripts/check.sh` builds the
@@ -264,6 +265,36 @@ fn browser_viewer_loads_the_sample_steps_frames_and_survives_bad_files() {
         covered > 0.01,
         "the view went blank after the error: {covered}"
     );
+
+    // The segmentation teacher runs in the page (a frame per UI frame, no threads) and adds
+    // the foreground layers to the open episode; the view keeps drawing meanwhile.
+    driver
+        .execute("window.umr.handle.compute_foreground();", &[])
+        .expect("compute the foreground");
+    wait_for(
+        &driver,
+        "the segmentation to start",
+        Duration::from_mins(1),
+        |s| s["segmentation_progress"].is_array(),
+    );
+    let started = Instant::now();
+    let segmented = wait_for(
+        &driver,
+        "the foreground layers",
+        Duration::from_mins(5),
+        |s| {
+            s["layers"]
+                .as_array()
+                .is_some_and(|l| l.iter().any(|n| n == "foreground"))
+                && s["segmentation_progress"].is_null()
+        },
+    );
+    println!(
+        "browser: segmentation of the sample took {:.1} s in the page",
+        started.elapsed().as_secs_f64()
+    );
+    assert_eq!(segmented["frame"], 1, "{segmented}");
+    assert_eq!(segmented["frames"], 222, "{segmented}");
 
     // A Rust panic is reported on the page instead of a frozen canvas.
     driver

@@ -25,6 +25,7 @@ struct Shared {
     ctx: Option<egui::Context>,
     status: PageStatus,
     panic_requested: bool,
+    segment_requested: bool,
 }
 
 /// The running viewer, as JavaScript sees it.
@@ -102,6 +103,17 @@ impl WebHandle {
         self.runner.panic_summary().map(|s| s.message())
     }
 
+    /// Start the motion-aware segmentation of the open episode (what "Compute foreground" does);
+    /// it runs a frame of the episode per UI frame, and `state_json` reports its progress.
+    pub fn compute_foreground(&self) {
+        if let Ok(mut shared) = self.shared.try_borrow_mut() {
+            shared.segment_requested = true;
+            if let Some(ctx) = &shared.ctx {
+                ctx.request_repaint();
+            }
+        }
+    }
+
     /// Make the viewer panic in its next frame: how the browser test checks that a panic is
     /// reported on the page rather than freezing it.
     pub fn debug_panic(&self) {
@@ -135,9 +147,10 @@ struct WebApp {
 
 impl eframe::App for WebApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
-        let (incoming, panic_requested) = {
-            let shared = self.shared.borrow();
-            (shared.inbox.drain(), shared.panic_requested)
+        let (incoming, panic_requested, segment_requested) = {
+            let mut shared = self.shared.borrow_mut();
+            let segment = std::mem::take(&mut shared.segment_requested);
+            (shared.inbox.drain(), shared.panic_requested, segment)
         };
         assert!(
             !panic_requested,
@@ -146,6 +159,9 @@ impl eframe::App for WebApp {
         let inbox = self.viewer.inbox();
         for file in incoming {
             inbox.push(&file.name, file.bytes);
+        }
+        if segment_requested {
+            self.viewer.start_segmentation();
         }
         let render_state = frame.wgpu_render_state().cloned();
         self.viewer.show(ui, render_state.as_ref());

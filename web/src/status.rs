@@ -28,6 +28,10 @@ pub struct PageStatus {
     pub first_frame_ms: Option<f64>,
     /// Frames the UI has run.
     pub ui_frames: u64,
+    /// Per-point layers of the open episode (e.g. `labels`, `foreground` after segmentation).
+    pub layers: Vec<String>,
+    /// A running segmentation: `[frames done, frames]`.
+    pub segmentation_progress: Option<[usize; 2]>,
 }
 
 impl PageStatus {
@@ -41,6 +45,14 @@ impl PageStatus {
         self.frame = state.frame;
         self.error.clone_from(&state.error);
         self.ui_frames += 1;
+        self.layers = state.episode.as_ref().map_or_else(Vec::new, |e| {
+            e.layers()
+                .iter()
+                .filter(|l| l.kind() == umr_core::episode::LayerKind::Point)
+                .map(|l| l.name.clone())
+                .collect()
+        });
+        self.segmentation_progress = app.segmentation_progress().map(|(d, t)| [d, t]);
         let drawn = app
             .last_render()
             .filter(|r| r.episode_revision == state.episode_revision && state.episode.is_some());
@@ -84,6 +96,8 @@ mod tests {
         assert_eq!(status.rendered_frame, None);
         assert_eq!(status.first_frame_ms, None);
         assert_eq!(status.ui_frames, 1);
+        assert_eq!(status.layers, vec!["labels".to_string()]);
+        assert_eq!(status.segmentation_progress, None);
         let json: serde_json::Value = serde_json::to_value(&status).unwrap();
         assert_eq!(json["frames"], 222);
         assert!(json["error"].is_string());

@@ -1,5 +1,6 @@
 //! Motion-aware segmentation run from the viewer without freezing it: natively on a worker
-//! thread (frames in parallel), in the browser a few frames per UI frame on the page's thread.
+//! thread (frames in parallel), in the browser a bounded batch of frames per UI frame on the
+//! page's thread.
 //! Either way it reports progress and can be cancelled; the result arrives as a
 //! [`Segmentation`] for the episode it was started on.
 
@@ -89,23 +90,30 @@ mod imp {
 
     use super::{Episode, JobState, TeacherConfig, TeacherRun};
 
+    /// Nearest-neighbour queries per UI frame: a fraction of a second of work in the page.
+    const QUERIES_PER_POLL: usize = 300_000;
+
     pub struct Inner {
         run: Option<TeacherRun>,
+        frames_per_poll: usize,
     }
 
     impl Inner {
         pub fn start(episode: Arc<Episode>, config: TeacherConfig) -> Self {
+            let run = TeacherRun::new(episode, config);
+            let per_frame = run.comotion_queries() / run.progress().1.max(1);
             Self {
-                run: Some(TeacherRun::new(episode, config)),
+                frames_per_poll: (QUERIES_PER_POLL / per_frame.max(1)).max(1),
+                run: Some(run),
             }
         }
 
-        /// One frame of work per UI frame keeps the page responsive.
+        /// A bounded batch of frames per UI frame keeps the page responsive.
         pub fn poll(&mut self) -> JobState {
             let Some(run) = self.run.as_mut() else {
                 return JobState::Stopped("cancelled".into());
             };
-            if run.step(1) {
+            if run.step(self.frames_per_poll) {
                 match self.run.take() {
                     Some(run) => JobState::Finished(Box::new(run.finish())),
                     None => JobState::Stopped("cancelled".into()),
