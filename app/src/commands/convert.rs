@@ -4,10 +4,10 @@
 
 use std::path::{Path, PathBuf};
 
-use umr_core::episode::npz::{check_not_source, read_npz_arrays};
+use umr_core::EpisodeError;
+use umr_core::episode::npz::{check_not_source, read_file_bytes, read_npz_arrays};
 use umr_core::episode::subsample::random_indices;
 use umr_core::episode::{Compression, EpisodeSummary, Layer, read_npz_file, write_npz_file};
-use umr_core::{EpisodeError, EpisodeErrorKind};
 
 use crate::AppError;
 
@@ -38,15 +38,7 @@ pub fn convert(input: &Path, output: &Path, options: &ConvertOptions) -> Result<
     let mut episode = read_npz_file(input)?;
     if let Some(path) = &options.layers_from {
         let name = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|error| {
-            EpisodeError::new(
-                &name,
-                EpisodeErrorKind::Io {
-                    action: "cannot read the file",
-                    error,
-                },
-            )
-        })?;
+        let bytes = read_file_bytes(path)?;
         let arrays = read_npz_arrays(&bytes).map_err(|kind| EpisodeError::new(&name, kind))?;
         let (t, n) = (episode.frames(), episode.points_per_frame());
         for (key, array) in arrays {

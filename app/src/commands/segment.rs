@@ -7,10 +7,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-use umr_core::episode::npz::{check_not_source, read_npz_arrays};
+use umr_core::EpisodeError;
+use umr_core::episode::npz::{check_not_source, read_file_bytes, read_npz_arrays};
 use umr_core::episode::{Compression, read_npz_file, write_npz_file};
 use umr_core::segmentation::{LabelRoles, SegmentationScores, TeacherConfig, TeacherRun, evaluate};
-use umr_core::{EpisodeError, EpisodeErrorKind};
 
 use crate::AppError;
 
@@ -36,15 +36,7 @@ pub struct SegmentOptions {
 /// Read the per-point `labels` (T, N) of a ground-truth NPZ.
 pub fn read_labels(path: &Path, frames: usize, points: usize) -> Result<Vec<i64>, AppError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|error| {
-        EpisodeError::new(
-            &name,
-            EpisodeErrorKind::Io {
-                action: "cannot read the file",
-                error,
-            },
-        )
-    })?;
+    let bytes = read_file_bytes(path)?;
     let arrays = read_npz_arrays(&bytes).map_err(|kind| EpisodeError::new(&name, kind))?;
     let (_, labels) = arrays
         .into_iter()

@@ -362,19 +362,23 @@ pub fn read_npz_bytes(name: &str, bytes: &[u8]) -> Result<Episode, EpisodeError>
     decode_episode(bytes).map_err(|kind| EpisodeError::new(name, kind))
 }
 
-/// Read an episode file.
-pub fn read_npz_file(path: &Path) -> Result<Episode, EpisodeError> {
-    let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|error| {
+/// The bytes of a file, with an error that names it.
+pub fn read_file_bytes(path: &Path) -> Result<Vec<u8>, EpisodeError> {
+    std::fs::read(path).map_err(|error| {
         EpisodeError::new(
-            &name,
+            path.display().to_string(),
             EpisodeErrorKind::Io {
                 action: "cannot read the file",
                 error,
             },
         )
-    })?;
-    read_npz_bytes(&name, &bytes)
+    })
+}
+
+/// Read an episode file.
+pub fn read_npz_file(path: &Path) -> Result<Episode, EpisodeError> {
+    let bytes = read_file_bytes(path)?;
+    read_npz_bytes(&path.display().to_string(), &bytes)
 }
 
 fn take<'a>(entries: &mut Vec<NpzEntry<'a>>, key: &str) -> Option<Cow<'a, [u8]>> {
