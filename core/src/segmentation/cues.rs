@@ -190,7 +190,7 @@ pub fn cues(clouds: &EgoClouds, g: &[f32], gripper: &[f64], config: &TeacherConf
                 if out.mov[t * n + i] >= 0.5 && norm <= reach {
                     held.push(*p);
                     if moving {
-                        swept.push((t, world_from_ee.apply(*p)));
+                        swept.push((*p, world_from_ee.apply(*p)));
                     }
                 }
             }
@@ -200,15 +200,12 @@ pub fn cues(clouds: &EgoClouds, g: &[f32], gripper: &[f64], config: &TeacherConf
             continue;
         }
         let held_tree = CloudTree::new(&held);
+        // Only the grasped object sweeps: keep the world points whose end-effector coordinates
+        // lie on it.
         let swept: Vec<[f32; 3]> = swept
             .into_iter()
-            .filter(|(t, p)| {
-                let ee_from_world = PointTransform::new(&poses[*t].inverse());
-                held_tree
-                    .nearest_within_m(ee_from_world.apply(*p), scale)
-                    .is_some()
-            })
-            .map(|(_, p)| p)
+            .filter(|(in_ee, _)| held_tree.nearest_within_m(*in_ee, scale).is_some())
+            .map(|(_, world)| world)
             .collect();
         let swept_tree = CloudTree::new(&swept);
         let before = if j == 0 { 0 } else { carries[j - 1].1 };
