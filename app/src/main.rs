@@ -57,6 +57,31 @@ struct SegmentArgs {
     json: bool,
 }
 
+/// Arguments of `umr augment`.
+#[derive(Debug, clap::Args)]
+struct AugmentArgs {
+    /// Episode NPZ (with a `foreground` or `labels` layer, else the teacher runs first).
+    file: PathBuf,
+    /// Episodes to write.
+    #[arg(long, default_value_t = 10)]
+    count: usize,
+    /// Seed of the first episode (episode i uses seed + i).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Radius (m) of the disc of planar translations.
+    #[arg(long, default_value_t = 0.10)]
+    translate_m: f64,
+    /// Largest yaw (rad) about the vertical axis through an object.
+    #[arg(long, default_value_t = 0.5)]
+    yaw_rad: f64,
+    /// Output folder (gets <stem>_des_<i>.npz and des.json).
+    #[arg(long)]
+    out: PathBuf,
+    /// Replace existing outputs (never the source).
+    #[arg(long)]
+    force: bool,
+}
+
 #[derive(Debug, Clone, Copy, ValueEnum)]
 enum CompressionArg {
     Stored,
@@ -152,6 +177,9 @@ enum Command {
     },
     /// Motion-aware segmentation: write `foreground` and `cue_*` layers, score against labels.
     Segment(SegmentArgs),
+    /// Multiply a demonstration with the Data-Efficient Strategy: perturbed objects, edited
+    /// interactions, regenerated free-space motion; writes the episodes and des.json.
+    Augment(AugmentArgs),
     /// Validate and rewrite an episode (atomic; never over the input).
     Convert {
         /// Input episode NPZ.
@@ -254,6 +282,7 @@ fn run(cli: Cli) -> Result<String> {
             commands::render::render(&file, &out, &request)?
         }
         Some(Command::Segment(args)) => segment(args)?,
+        Some(Command::Augment(args)) => augment(args)?,
         Some(Command::Convert {
             input,
             output,
@@ -322,6 +351,61 @@ fn segment(args: SegmentArgs) -> Result<String> {
         }
     });
     if shown.is_some() {
+        eprintln!();
+    }
+    Ok(report?)
+}
+
+/// `umr augment`: a progress bar, and Ctrl-C stops between episodes.
+fn augment(args: AugmentArgs) -> Result<String> {
+    let AugmentArgs {
+        file,
+        count,
+        seed,
+        translate_m,
+        yaw_rad,
+        out,
+        force,
+    } = args;
+    if !(translate_m >= 0.0 && translate_m.is_finite()) {
+        anyhow::bail!("--translate-m must be a finite distance >= 0, not {translate_m}");
+    }
+    if !(yaw_rad >= 0.0 && yaw_rad.is_finite()) {
+        anyhow::bail!("--yaw-rad must be a finite angle >= 0, not {yaw_rad}");
+    }
+    let options = commands::augment::AugmentOptions {
+        count,
+        seed,
+        config: umr_core::des::DesConfig {
+            translate_m,
+            yaw_rad,
+            ..umr_core::des::DesConfig::default()
+        },
+        out,
+        force,
+    };
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let handler_stop = std::sync::Arc::clone(&stop);
+    // Without a handler (one already installed), Ctrl-C still never leaves a partial file:
+    // every write goes to a temporary file renamed into place.
+    let _ = ctrlc::set_handler(move || {
+        handler_stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    });
+    let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let mut drawn = false;
+    let report = commands::augment::run(
+        &file,
+        &options,
+        &mut |done, total| {
+            if terminal {
+                drawn = true;
+                let step = (done * 40) / total.max(1);
+                eprint!("\raugmenting [{:<40}] {done}/{total}", "#".repeat(step));
+            }
+        },
+        &stop,
+    );
+    if drawn {
         eprintln!();
     }
     Ok(report?)

@@ -472,3 +472,64 @@ fn segment_writes_the_layers_scores_and_protects_its_input() {
         "shape",
     );
 }
+
+#[test]
+fn augment_writes_episodes_and_des_json_and_protects_its_input() {
+    let dir = temp_dir("augment");
+    let subset = dir.join("subset.npz");
+    // A copy of the sample (4096 points, with labels), so the source is the test's own.
+    std::fs::copy(sample(), &subset).unwrap();
+    let s = subset.to_str().unwrap();
+    let out = dir.join("des");
+    let o = out.to_str().unwrap();
+    let before = std::fs::read(&subset).unwrap();
+    let output = umr(&["augment", s, "--count", "3", "--seed", "7", "--out", o]);
+    assert!(output.status.success(), "{output:?}");
+    let json: Value =
+        serde_json::from_slice(&std::fs::read(out.join("des.json")).unwrap()).unwrap();
+    assert_eq!(json["source"], s);
+    let episodes = json["episodes"].as_array().unwrap();
+    assert_eq!(episodes.len(), 3);
+    let source = read(&subset);
+    for (i, entry) in episodes.iter().enumerate() {
+        assert_eq!(entry["file"], format!("subset_des_{i}.npz"));
+        assert_eq!(entry["seed"], 7 + i as u64);
+        let objects = entry["objects"].as_array().unwrap();
+        assert!(!objects.is_empty(), "{entry}");
+        let m = &objects[0]["perturbation"];
+        assert_eq!(m.as_array().unwrap().len(), 4);
+        assert_eq!(m[3], serde_json::json!([0.0, 0.0, 0.0, 1.0]));
+        let kinds: Vec<&str> = entry["stages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["kind"].as_str().unwrap())
+            .collect();
+        assert!(
+            kinds.contains(&"grasp") && kinds.contains(&"place"),
+            "{kinds:?}"
+        );
+        assert!(entry["rejections"].is_object());
+        let edited = read(&out.join(format!("subset_des_{i}.npz")));
+        assert_eq!(edited.frames(), source.frames());
+        assert_eq!(edited.gripper(), source.gripper());
+        assert_ne!(edited.points(), source.points());
+    }
+    assert_eq!(std::fs::read(&subset).unwrap(), before);
+    // The same seed writes the same files; existing outputs need --force.
+    let first = std::fs::read(out.join("subset_des_1.npz")).unwrap();
+    assert_one_line_error(
+        &umr(&["augment", s, "--count", "3", "--seed", "7", "--out", o]),
+        "exists",
+    );
+    let output = umr(&[
+        "augment", s, "--count", "3", "--seed", "7", "--out", o, "--force",
+    ]);
+    assert!(output.status.success(), "{output:?}");
+    assert_eq!(std::fs::read(out.join("subset_des_1.npz")).unwrap(), first);
+    assert_one_line_error(
+        &umr(&["augment", s, "--out", o, "--yaw-rad=-1", "--force"]),
+        "--yaw-rad",
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

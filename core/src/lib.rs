@@ -14,6 +14,7 @@
 //! assert!(chunk.conjugation_residual.translation_m < 1e-12);
 //! ```
 
+pub mod des;
 pub mod episode;
 pub mod error;
 pub mod geometry;

@@ -7,6 +7,8 @@
 use std::sync::Arc;
 
 use umr_core::episode::subsample::SplitMix64;
+use umr_core::segmentation::box_tree::BoxTree;
+use umr_core::segmentation::cell_grid::CellGrid;
 use umr_core::segmentation::comotion::{EgoClouds, co_motion_frame, residuals};
 use umr_core::segmentation::nearest::{CloudTree, brute_force_nearest_distance_m};
 use umr_core::segmentation::{LabelRoles, TeacherConfig, evaluate, segment};
@@ -39,6 +41,103 @@ fn tree_distances_equal_brute_force_on_seeded_random_clouds() {
             .nearest_distance_m([0.0; 3])
             .is_infinite()
     );
+}
+
+/// Clouds of the shapes the teacher meets: a volume, a flat table (no extent in z), a table
+/// with a small dense object and a sparse arm above it, one point, and repeated points.
+fn test_clouds(rng: &mut SplitMix64) -> Vec<(&'static str, Vec<[f32; 3]>)> {
+    let mut u = || (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
+    let volume: Vec<[f32; 3]> = (0..700).map(|_| [u(), u(), u()]).collect();
+    let table: Vec<[f32; 3]> = (0..900)
+        .map(|_| [u() * 1.2 - 0.6, u() * 0.8, 0.0])
+        .collect();
+    let mut scene = table.clone();
+    scene.extend((0..300).map(|_| [0.1 + 0.04 * u(), 0.3 + 0.04 * u(), 0.04 * u()]));
+    scene.extend((0..60).map(|_| {
+        let s = u();
+        [0.5 * s, 0.2, 0.1 + 0.6 * s]
+    }));
+    vec![
+        ("volume", volume),
+        ("table", table),
+        ("scene", scene),
+        ("one point", vec![[0.2, -0.1, 0.3]]),
+        ("repeated", vec![[0.5, 0.5, 0.5]; 40]),
+    ]
+}
+
+#[test]
+fn grid_box_tree_and_cloud_tree_equal_brute_force_near_and_far() {
+    let mut rng = SplitMix64::new(11);
+    for (name, cloud) in test_clouds(&mut rng) {
+        let tree = CloudTree::new(&cloud);
+        let boxes = BoxTree::new(&cloud).unwrap();
+        let grids: Vec<CellGrid> = [0.01, 0.05, 0.3]
+            .iter()
+            .map(|&h| CellGrid::new(&cloud, h, 4.0).unwrap())
+            .collect();
+        let mut u = || (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
+        // Queries on the cloud (jittered points), around it, and far outside its box.
+        let mut queries: Vec<[f32; 3]> = cloud
+            .iter()
+            .step_by(7)
+            .map(|p| {
+                [
+                    p[0] + 0.01 * (u() - 0.5),
+                    p[1] + 0.01 * (u() - 0.5),
+                    p[2] + 0.01 * u(),
+                ]
+            })
+            .collect();
+        queries.extend((0..300).map(|_| [2.0 * u() - 0.7, 2.0 * u() - 0.5, 1.5 * u() - 0.5]));
+        queries.extend([[5.0, 5.0, 5.0], [-3.0, 0.0, 0.0], [0.0, 0.0, 0.0]]);
+        for q in queries {
+            let exact = brute_force_nearest_distance_m(&cloud, q);
+            let close = |d: f32| (d - exact).abs() <= 1e-6 * (1.0 + exact);
+            assert!(close(tree.nearest_distance_m(q)), "{name} {q:?}");
+            assert!(close(tree.tree_distance_m(q)), "{name} {q:?}");
+            assert!(close(boxes.nearest_distance_m(q)), "{name} {q:?}");
+            for grid in &grids {
+                for rings in [1, 2, 3] {
+                    match grid.nearest_distance_sq(q, rings) {
+                        Ok(sq) => assert!(close(sq.sqrt()), "{name} {q:?} {}", grid.cell_m()),
+                        // Unsettled: what it gives is an upper bound of the answer.
+                        Err(upper_sq) => assert!(upper_sq.sqrt() >= exact - 1e-6, "{name}"),
+                    }
+                }
+            }
+            // A bound below the answer is returned as it is; one above it is not.
+            let below = exact * 0.5;
+            assert!(
+                (boxes.nearest_distance_sq_below(q, below * below) - below * below).abs() < 1e-9
+            );
+            let above = exact * 2.0 + 0.01;
+            assert!(close(
+                boxes.nearest_distance_sq_below(q, above * above).sqrt()
+            ));
+        }
+    }
+    // A point in the query's own cell farther than one two cells away: one ring must not
+    // claim it, two rings find the nearer one.
+    let cloud = [
+        [0.0, 0.0, 0.0],
+        [0.09, 0.21, 0.21],
+        [0.299, 0.299, 0.299],
+        [0.5, 0.5, 0.5],
+    ];
+    let grid = CellGrid::new(&cloud, 0.1, 64.0).unwrap();
+    let q = [0.21, 0.21, 0.21];
+    let upper = grid.nearest_distance_sq(q, 1).unwrap_err();
+    assert!(
+        (upper.sqrt() - 0.089 * 3f32.sqrt()).abs() < 1e-5,
+        "{}",
+        upper.sqrt()
+    );
+    let exact = grid.nearest_distance_sq(q, 2).unwrap();
+    assert!((exact.sqrt() - 0.12).abs() < 1e-6, "{}", exact.sqrt());
+    assert!(BoxTree::new(&[]).is_none());
+    assert!(BoxTree::new(&[[f32::NAN, 0.0, 0.0]]).is_none());
+    assert!(CellGrid::new(&[[0.0; 3]], 0.0, 4.0).is_none());
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! The `umr` subcommands as library functions: each takes its arguments and returns the text to
 //! print, so tests call them directly and `main.rs` only parses arguments.
 
+pub mod augment;
 pub mod convert;
 pub mod flow;
 pub mod info;

@@ -9,6 +9,8 @@
 //! ([`cues`]); they fuse into `q = 1 − Π_r (1 − e_r)` (eq. 8). [`teacher`] runs it all,
 //! [`evaluation`] scores it against per-point labels.
 
+pub mod box_tree;
+pub mod cell_grid;
 pub mod comotion;
 pub mod config;
 pub mod cues;

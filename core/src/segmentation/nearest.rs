@@ -1,22 +1,55 @@
-//! Nearest-neighbour distances in one frame's cloud: a kiddo k-d tree (immutable, f32), built
-//! once per frame and reused for every temporal offset and cue.
+//! Nearest-neighbour distances in one frame's cloud, built once per frame and reused for every
+//! temporal offset and cue. A kiddo k-d tree (immutable, f32) answers the radius queries of the
+//! cues and estimates the sampling spacing. The co-motion evidence asks two unbounded nearest
+//! distances per point and offset, about 42 M for a 222 × 8192 episode; those go first to a
+//! uniform [`CellGrid`] (one ring of cells around the query), which settles most queries that
+//! land near the cloud, and the rest, which lie centimetres off it, to a [`BoxTree`] of tight
+//! boxes, which prunes such queries better than split planes do. Every answer is exact: the
+//! tests compare all three with brute force.
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
-/// A cloud with its k-d tree.
+use super::box_tree::BoxTree;
+use super::cell_grid::{CellGrid, MAX_RING};
+
+/// Cell side of the grid, in multiples of the cloud's median sampling spacing: a cell of a
+/// sampled surface then holds about `CELL_SPACINGS²` points.
+const CELL_SPACINGS: f32 = 3.0;
+/// At most this many grid cells per point (the cell grows to keep within it).
+const MAX_CELLS_PER_POINT: f32 = 4.0;
+/// Points sampled to estimate the spacing.
+const SPACING_SAMPLES: usize = 256;
+
+/// A cloud with its k-d tree and cell grid.
 pub struct CloudTree {
     tree: Option<ImmutableKdTree<f32, 3>>,
+    grid: Option<CellGrid>,
+    boxes: Option<BoxTree>,
     len: usize,
 }
 
 impl CloudTree {
-    /// Build the tree of `points` (an empty cloud gives a tree that finds nothing).
+    /// Build the tree and grid of `points` (an empty cloud gives a tree that finds nothing).
     #[must_use]
     pub fn new(points: &[[f32; 3]]) -> Self {
+        let tree = ImmutableKdTree::new_from_slice(points).ok();
+        let grid = tree
+            .as_ref()
+            .and_then(|tree| spacing_with_tree(tree, points, SPACING_SAMPLES))
+            .filter(|&s| s > 0.0)
+            .and_then(|s| CellGrid::new(points, CELL_SPACINGS * s, MAX_CELLS_PER_POINT));
         Self {
-            tree: ImmutableKdTree::new_from_slice(points).ok(),
+            tree,
+            grid,
+            boxes: BoxTree::new(points),
             len: points.len(),
         }
+    }
+
+    /// The cell side (m) of the grid, if the cloud has one.
+    #[must_use]
+    pub fn cell_m(&self) -> Option<f32> {
+        self.grid.as_ref().map(CellGrid::cell_m)
     }
 
     /// Number of points in the tree.
@@ -41,6 +74,24 @@ impl CloudTree {
     /// ```
     #[must_use]
     pub fn nearest_distance_m(&self, p: [f32; 3]) -> f32 {
+        let upper_sq = match self
+            .grid
+            .as_ref()
+            .map(|g| g.nearest_distance_sq(p, MAX_RING))
+        {
+            Some(Ok(exact_sq)) => return exact_sq.sqrt(),
+            Some(Err(upper_sq)) => upper_sq,
+            None => f32::INFINITY,
+        };
+        match &self.boxes {
+            Some(boxes) => boxes.nearest_distance_sq_below(p, upper_sq).sqrt(),
+            None => self.tree_distance_m(p),
+        }
+    }
+
+    /// The k-d tree's answer alone (the grid bypassed), for tests and benchmarks.
+    #[must_use]
+    pub fn tree_distance_m(&self, p: [f32; 3]) -> f32 {
         match &self.tree {
             Some(tree) if self.len > 0 => tree
                 .query(&p)
@@ -130,6 +181,18 @@ pub fn median_spacing_m(points: &[[f32; 3]], max_samples: usize) -> Option<f32> 
         return None;
     }
     let tree = ImmutableKdTree::<f32, 3>::new_from_slice(points).ok()?;
+    spacing_with_tree(&tree, points, max_samples)
+}
+
+/// [`median_spacing_m`] with the cloud's tree already built.
+fn spacing_with_tree(
+    tree: &ImmutableKdTree<f32, 3>,
+    points: &[[f32; 3]],
+    max_samples: usize,
+) -> Option<f32> {
+    if points.len() < 2 {
+        return None;
+    }
     let step = (points.len() / max_samples.max(1)).max(1);
     let two = std::num::NonZero::new(2usize)?;
     let mut distances: Vec<f32> = points

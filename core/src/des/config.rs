@@ -1,0 +1,79 @@
+//! Settings of the Data-Efficient Strategy, with the reason for every default. Distances are
+//! metres, angles radians; none is fitted to a particular dataset.
+
+use serde::Serialize;
+
+/// Settings of scene analysis, stage finding, sampling and the checks of an edited episode.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DesConfig {
+    /// Radius of the disc the planar translation of an object is drawn from (0.10 m).
+    pub translate_m: f64,
+    /// Yaw about the vertical axis through an object is drawn from `[−yaw_rad, yaw_rad]`.
+    pub yaw_rad: f64,
+    /// Perturbations tried per output before it is given up.
+    pub max_attempts: usize,
+    /// A point is foreground where the `foreground` layer exceeds this (the teacher's q).
+    pub foreground_threshold: f32,
+    /// Euclidean clustering joins points closer than this many sampling spacings.
+    pub cluster_spacings: f32,
+    /// Clusters with fewer points are noise, not objects.
+    pub min_object_points: usize,
+    /// A point within this many spacings (at least [`Self::min_match_m`]) of an object's
+    /// tracked points belongs to that object in a frame.
+    pub match_spacings: f32,
+    /// Lower bound of the matching distance (1 cm: a held object slips by millimetres).
+    pub min_match_m: f32,
+    /// A point within this distance of the gripper's own points (in the end-effector frame)
+    /// moves with the end-effector (2.5 cm: a parallel gripper's finger travels about 2 cm).
+    pub gripper_match_m: f32,
+    /// Points at least this high above the table can be objects (1 cm, above depth noise).
+    pub min_height_m: f64,
+    /// An interaction (skill) segment is where the end-effector is within this distance of
+    /// the object it grasps, or of its own pose at the release (5 cm).
+    pub skill_radius_m: f64,
+    /// A carry grasps the object nearest the grip site at the closing, if within this (10 cm).
+    pub grasp_reach_m: f64,
+    /// An object is attached to the end-effector (part of the gripper or arm) when its points
+    /// follow the end-effector in at least this fraction of the frames where the end-effector
+    /// has moved away from the reference pose.
+    pub attached_fraction: f64,
+    /// End-effector motion that makes a frame count for the attachment test (3 cm).
+    pub attached_motion_m: f64,
+    /// Clearance kept above the table and above obstacles in regenerated free space (1 cm).
+    pub clearance_m: f64,
+    /// Step limits of the edited end-effector: at most `step_scale` times the source's largest
+    /// per-frame step plus `step_margin_m` / `step_margin_rad`.
+    pub step_scale: f64,
+    /// See [`Self::step_scale`] (1 mm).
+    pub step_margin_m: f64,
+    /// See [`Self::step_scale`] (0.02 rad).
+    pub step_margin_rad: f64,
+    /// Minimum gap between the footprints of two objects at their edited poses (5 mm).
+    pub object_gap_m: f64,
+}
+
+impl Default for DesConfig {
+    fn default() -> Self {
+        Self {
+            translate_m: 0.10,
+            yaw_rad: 0.5,
+            max_attempts: 100,
+            foreground_threshold: 0.5,
+            cluster_spacings: 2.5,
+            min_object_points: 15,
+            match_spacings: 2.0,
+            min_match_m: 0.01,
+            gripper_match_m: 0.025,
+            min_height_m: 0.01,
+            skill_radius_m: 0.05,
+            grasp_reach_m: 0.10,
+            attached_fraction: 0.8,
+            attached_motion_m: 0.03,
+            clearance_m: 0.01,
+            step_scale: 1.5,
+            step_margin_m: 0.001,
+            step_margin_rad: 0.02,
+            object_gap_m: 0.005,
+        }
+    }
+}

@@ -1,0 +1,298 @@
+//! The Data-Efficient Strategy (paper Section III-C, eq. 13): stage-aware point-cloud editing
+//! that multiplies a few demonstrations into many.
+//!
+//! [`scene`] finds the table ([`table`]), the objects and the gripper, and what every point of
+//! every frame belongs to; [`stages`] splits the demonstration into free-space motion and
+//! interaction segments; [`perturbation`] draws a rigid perturbation per object; [`edit`] moves
+//! the end-effector (eq. 13 inside interactions, a minimum-jerk blend of the corrections in
+//! free space) and the points, and checks the result. [`Des`] ties them together: analyse a
+//! source once, then [`Des::augment`] as many seeds as wanted.
+//!
+//! ```text
+//! W T_{E',t} = H'_obj H_obj⁻¹ · W T_{E,t}        (eq. 13, inside the object's interaction)
+//! ```
+
+pub mod config;
+pub mod edit;
+pub mod perturbation;
+pub mod scene;
+pub mod stages;
+pub mod table;
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+pub use config::DesConfig;
+pub use edit::{Edit, Rejection};
+pub use scene::{PointClass, Scene};
+pub use stages::{Stage, StageKind};
+
+use crate::episode::subsample::SplitMix64;
+use crate::episode::{Episode, EpisodeParts};
+use crate::error::EpisodeErrorKind;
+use crate::geometry::Pose;
+use crate::geometry::se3::to_rows;
+
+/// Why DES could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum DesError {
+    /// The episode has no frame or no point.
+    #[error("the episode has no points")]
+    Empty,
+    /// Neither a `labels` nor a `foreground` layer.
+    #[error(
+        "the episode has neither a `labels` nor a `foreground` layer (run `umr segment` first)"
+    )]
+    NoForeground,
+    /// A layer of the wrong shape or type.
+    #[error("layer `{layer}`: {message}")]
+    BadLayer {
+        /// The layer.
+        layer: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// No support plane in the background.
+    #[error("no table plane found in the background of frame 0")]
+    NoTable,
+    /// A perturbation list of the wrong length.
+    #[error("{given} perturbations given for {objects} objects")]
+    PerturbationCount {
+        /// Given.
+        given: usize,
+        /// Objects.
+        objects: usize,
+    },
+    /// Every sampled perturbation was rejected.
+    #[error("no acceptable perturbation in {attempts} attempts (rejections: {rejections:?})")]
+    NoValidPerturbation {
+        /// Attempts made.
+        attempts: usize,
+        /// Why they were rejected.
+        rejections: BTreeMap<String, usize>,
+    },
+    /// A rejected hand-set perturbation.
+    #[error("the perturbation is rejected: {0}")]
+    Rejected(&'static str),
+    /// The edited episode failed validation.
+    #[error("the edited episode is invalid: {0}")]
+    Episode(#[from] EpisodeErrorKind),
+}
+
+/// A source demonstration analysed for DES.
+pub struct Des<'a> {
+    /// The source.
+    pub source: &'a Episode,
+    /// Its scene.
+    pub scene: Scene,
+    /// Its stages.
+    pub stages: Vec<Stage>,
+    /// The settings.
+    pub config: DesConfig,
+}
+
+/// One augmented demonstration, in memory: what differs from the source (the points and the
+/// end-effector poses); everything else is the source's. [`Des::episode`] makes a whole
+/// [`Episode`] of it, to write.
+#[derive(Debug, Clone)]
+pub struct Augmentation {
+    /// The edited points, frame-major (T·N), point i of each frame moved from the source's.
+    pub points: Vec<[f32; 3]>,
+    /// The seed it was drawn from.
+    pub seed: u64,
+    /// The accepted perturbation of each object.
+    pub perturbations: Vec<Pose>,
+    /// The edit.
+    pub edit: Edit,
+    /// Rejected draws before it, by reason.
+    pub rejections: BTreeMap<String, usize>,
+}
+
+/// An object in `des.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ObjectReport {
+    /// Object id.
+    pub id: usize,
+    /// Centroid in the reference frame (world, m).
+    pub centroid: [f64; 3],
+    /// `H'_obj H_obj⁻¹`, 4×4 row-major.
+    pub perturbation: [[f64; 4]; 4],
+}
+
+/// A stage in `des.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct StageReport {
+    /// `motion`, `grasp`, `carry` or `place`.
+    pub kind: StageKind,
+    /// First frame.
+    pub start: usize,
+    /// One past the last frame.
+    pub end: usize,
+    /// The stage's object, `null` for free space or the table.
+    pub object: Option<usize>,
+}
+
+/// One episode in `des.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct EpisodeReport {
+    /// File name written.
+    pub file: String,
+    /// Seed.
+    pub seed: u64,
+    /// Objects and their perturbations.
+    pub objects: Vec<ObjectReport>,
+    /// Stages.
+    pub stages: Vec<StageReport>,
+    /// Rejected draws by reason.
+    pub rejections: BTreeMap<String, usize>,
+}
+
+impl<'a> Des<'a> {
+    /// Analyse `source`.
+    ///
+    /// # Errors
+    /// See [`Scene::analyse`].
+    pub fn new(source: &'a Episode, config: DesConfig) -> Result<Self, DesError> {
+        let scene = Scene::analyse(source, &config)?;
+        let stages = stages::find_stages(&scene, source.world_from_ee(), &config);
+        Ok(Self {
+            source,
+            scene,
+            stages,
+            config,
+        })
+    }
+
+    /// Edit with the given perturbation per object.
+    ///
+    /// # Errors
+    /// [`DesError::PerturbationCount`] for a list of the wrong length, [`DesError::Rejected`]
+    /// when the checks reject it.
+    pub fn edit(&self, perturbations: &[Pose]) -> Result<Edit, DesError> {
+        if perturbations.len() != self.scene.objects.len() {
+            return Err(DesError::PerturbationCount {
+                given: perturbations.len(),
+                objects: self.scene.objects.len(),
+            });
+        }
+        edit::edit(
+            &self.scene,
+            &self.stages,
+            self.source.world_from_ee(),
+            perturbations,
+            &self.config,
+        )
+        .map_err(|r| DesError::Rejected(r.name()))
+    }
+
+    /// The source's points moved as `edit` says (frame-major, T·N).
+    #[must_use]
+    pub fn apply(&self, edit: &Edit) -> Vec<[f32; 3]> {
+        let mut points = self.source.points().to_vec();
+        let n = self.source.points_per_frame();
+        for (t, frame) in points.chunks_mut(n.max(1)).enumerate() {
+            edit::move_frame_points(&self.scene, edit, t, frame);
+        }
+        points
+    }
+
+    /// The whole edited episode: the source's frames, timestamps, gripper, instruction,
+    /// colours and layers, with the augmentation's points and end-effector poses.
+    ///
+    /// # Errors
+    /// [`DesError::Episode`] if the result does not validate.
+    pub fn episode(&self, augmentation: &Augmentation) -> Result<Episode, DesError> {
+        let mut parts: EpisodeParts = self.source.parts().clone();
+        parts.points.clone_from(&augmentation.points);
+        parts.ee_pose = augmentation
+            .edit
+            .world_from_ee
+            .iter()
+            .map(Pose::to_homogeneous)
+            .collect();
+        Ok(Episode::new(parts)?)
+    }
+
+    /// Draw perturbations from `seed` until one passes the checks (at most
+    /// [`DesConfig::max_attempts`]) and apply it. The same seed gives the same output.
+    ///
+    /// # Errors
+    /// [`DesError::NoValidPerturbation`] when every draw is rejected.
+    pub fn augment(&self, seed: u64) -> Result<Augmentation, DesError> {
+        let mut rng = SplitMix64::new(seed);
+        let mut rejections: BTreeMap<String, usize> = BTreeMap::new();
+        for _ in 0..self.config.max_attempts {
+            let perturbations: Vec<Pose> = self
+                .scene
+                .objects
+                .iter()
+                .map(|o| {
+                    perturbation::sample(
+                        &mut rng,
+                        &o.world_from_obj.translation.vector,
+                        &self.scene.table,
+                        self.config.translate_m,
+                        self.config.yaw_rad,
+                    )
+                })
+                .collect();
+            let result = edit::edit(
+                &self.scene,
+                &self.stages,
+                self.source.world_from_ee(),
+                &perturbations,
+                &self.config,
+            );
+            match result {
+                Ok(edit) => {
+                    return Ok(Augmentation {
+                        points: self.apply(&edit),
+                        seed,
+                        perturbations,
+                        edit,
+                        rejections,
+                    });
+                }
+                Err(reason) => *rejections.entry(reason.name().to_string()).or_default() += 1,
+            }
+        }
+        Err(DesError::NoValidPerturbation {
+            attempts: self.config.max_attempts,
+            rejections,
+        })
+    }
+
+    /// The `des.json` entry of an augmentation written as `file`.
+    #[must_use]
+    pub fn report(&self, augmentation: &Augmentation, file: &str) -> EpisodeReport {
+        EpisodeReport {
+            file: file.to_string(),
+            seed: augmentation.seed,
+            objects: self
+                .scene
+                .objects
+                .iter()
+                .map(|o| {
+                    let c = o.world_from_obj.translation.vector;
+                    ObjectReport {
+                        id: o.id,
+                        centroid: [c.x, c.y, c.z],
+                        perturbation: to_rows(&augmentation.perturbations[o.id]),
+                    }
+                })
+                .collect(),
+            stages: self
+                .stages
+                .iter()
+                .map(|s| StageReport {
+                    kind: s.kind,
+                    start: s.start,
+                    end: s.end,
+                    object: s.object,
+                })
+                .collect(),
+            rejections: augmentation.rejections.clone(),
+        }
+    }
+}

@@ -1,0 +1,61 @@
+//! Rigid perturbations of objects. A perturbation is the world left-multiplier
+//! `P = H'_obj H_obj⁻¹` of paper eq. 13; the sampled ones are a planar translation `δ` drawn
+//! uniformly from a disc of radius R in the table plane and a yaw `θ` uniform in `[−A, A]`
+//! about the table normal through the object's centroid c:
+//!
+//! ```text
+//! P = Trans(c + δ) · Rot(n, θ) · Trans(−c)
+//! ```
+
+use nalgebra::{Translation3, Unit, UnitQuaternion, Vector3};
+
+use super::table::TablePlane;
+use crate::episode::subsample::SplitMix64;
+use crate::geometry::Pose;
+
+/// A uniform draw in `[0, 1)`.
+pub fn unit(rng: &mut SplitMix64) -> f64 {
+    // 53 random bits, exactly representable.
+    #[allow(clippy::cast_precision_loss)]
+    let v = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+    v
+}
+
+/// The perturbation moving an object at `centroid` by `offset_m` (world) and turning it by
+/// `yaw_rad` about `axis` through its centroid.
+///
+/// ```
+/// use nalgebra::{Point3, Vector3};
+/// use umr_core::des::perturbation::planar;
+/// let c = Vector3::new(0.1, 0.2, 0.8);
+/// let p = planar(&c, &Vector3::new(0.05, 0.0, 0.0), &Vector3::z(), 0.3);
+/// let moved = p * Point3::from(c);
+/// assert!((moved.coords - Vector3::new(0.15, 0.2, 0.8)).norm() < 1e-12);
+/// ```
+#[must_use]
+pub fn planar(
+    centroid: &Vector3<f64>,
+    offset_m: &Vector3<f64>,
+    axis: &Vector3<f64>,
+    yaw_rad: f64,
+) -> Pose {
+    let rotation = UnitQuaternion::from_axis_angle(&Unit::new_normalize(*axis), yaw_rad);
+    Pose::from_parts(Translation3::from(centroid + offset_m), rotation)
+        * Pose::from_parts(Translation3::from(-centroid), UnitQuaternion::identity())
+}
+
+/// Draw a perturbation for an object at `centroid` on `table` (see the module docs).
+#[must_use]
+pub fn sample(
+    rng: &mut SplitMix64,
+    centroid: &Vector3<f64>,
+    table: &TablePlane,
+    radius_m: f64,
+    yaw_rad: f64,
+) -> Pose {
+    let r = radius_m * unit(rng).sqrt();
+    let phi = std::f64::consts::TAU * unit(rng);
+    let theta = yaw_rad * (2.0 * unit(rng) - 1.0);
+    let offset = table.axes[0] * (r * phi.cos()) + table.axes[1] * (r * phi.sin());
+    planar(centroid, &offset, &table.normal, theta)
+}

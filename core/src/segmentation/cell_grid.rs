@@ -1,0 +1,249 @@
+//! Exact nearest-neighbour distances over a uniform grid of cells, for the queries that land
+//! near the cloud (most of the teacher's: a point that rides with the end-effector, or one on
+//! a surface that slides along itself).
+//!
+//! The cloud's bounding box is cut into cubic cells of side `h`; the points are sorted by cell
+//! (counting sort) and kept as separate x, y and z arrays, so that a cell is a contiguous run
+//! scanned by brute force. A query at `p` in cell `c` scans `c`, then the cells at Chebyshev
+//! ring 1, 2, … around it, skipping a cell whose box is farther than the best distance `d`
+//! found so far. After ring `r` every point left unscanned lies outside the block of cells
+//! `c ± r`, so at least
+//!
+//! ```text
+//! b_r = min_a min(p_a − lo_a(c_a − r), hi_a(c_a + r) − p_a)
+//! ```
+//!
+//! away (a side of the block on the grid's edge has no points beyond it and does not count).
+//! Once `d ≤ b_r`, `d` is the exact nearest distance. A query that is not settled after
+//! [`MAX_RING`] rings, or that falls outside the grid, is left to a [`super::box_tree::BoxTree`]
+//! with the best distance seen as its starting bound. The cell side is a few times the cloud's sampling spacing, so that a cell of a sampled
+//! surface holds a handful of points, and the number of cells stays within a small multiple
+//! of the number of points.
+
+use super::box_tree::scan_min_sq;
+
+/// Rings searched before a query is left to the k-d tree.
+pub const MAX_RING: i64 = 1;
+
+/// Points sorted into the cells of a uniform grid.
+#[derive(Debug, Clone)]
+pub struct CellGrid {
+    origin: [f32; 3],
+    cell_m: f32,
+    inv_cell: f32,
+    dims: [i64; 3],
+    /// `starts[c]..starts[c + 1]` are the points of cell `c` (x fastest, then y, then z).
+    starts: Vec<u32>,
+    xs: Vec<f32>,
+    ys: Vec<f32>,
+    zs: Vec<f32>,
+}
+
+impl CellGrid {
+    /// Sort `points` into cells of side about `cell_m` (enlarged so that there are at most
+    /// `max_cells_per_point` cells per point). `None` for an empty cloud, a non-finite point
+    /// or a cell side that is not positive.
+    #[must_use]
+    pub fn new(points: &[[f32; 3]], cell_m: f32, max_cells_per_point: f32) -> Option<Self> {
+        if points.is_empty()
+            || !cell_m.is_finite()
+            || cell_m <= 0.0
+            || u32::try_from(points.len()).is_err()
+        {
+            return None;
+        }
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for p in points {
+            for a in 0..3 {
+                if !p[a].is_finite() {
+                    return None;
+                }
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        #[allow(clippy::cast_precision_loss)]
+        let max_cells = (max_cells_per_point * points.len() as f32).max(1.0);
+        let mut cell_m = cell_m;
+        let dims_for = |h: f32| extent.map(|e| (e / h).floor() + 1.0);
+        while dims_for(cell_m).iter().product::<f32>() > max_cells {
+            cell_m *= 1.25;
+        }
+        // At most `max_cells` cells in all, so each count fits comfortably.
+        #[allow(clippy::cast_possible_truncation)]
+        let dims = dims_for(cell_m).map(|d| d as i64);
+        let inv_cell = 1.0 / cell_m;
+        let cells = usize::try_from(dims[0] * dims[1] * dims[2]).ok()?;
+        let cell_of = |p: &[f32; 3]| -> usize {
+            let c = (0..3).map(|a| {
+                #[allow(clippy::cast_possible_truncation)]
+                let c = ((p[a] - lo[a]) * inv_cell).floor() as i64;
+                c.clamp(0, dims[a] - 1)
+            });
+            let c: Vec<i64> = c.collect();
+            usize::try_from(c[0] + dims[0] * (c[1] + dims[1] * c[2])).unwrap_or(0)
+        };
+        let keys: Vec<usize> = points.iter().map(cell_of).collect();
+        let mut starts = vec![0u32; cells + 1];
+        for &k in &keys {
+            starts[k + 1] += 1;
+        }
+        for c in 0..cells {
+            starts[c + 1] += starts[c];
+        }
+        let mut fill = starts.clone();
+        let mut xs = vec![0.0; points.len()];
+        let mut ys = vec![0.0; points.len()];
+        let mut zs = vec![0.0; points.len()];
+        for (p, &k) in points.iter().zip(&keys) {
+            let slot = fill[k] as usize;
+            fill[k] += 1;
+            xs[slot] = p[0];
+            ys[slot] = p[1];
+            zs[slot] = p[2];
+        }
+        Some(Self {
+            origin: lo,
+            cell_m,
+            inv_cell,
+            dims,
+            starts,
+            xs,
+            ys,
+            zs,
+        })
+    }
+
+    /// The cell side (m) actually used.
+    #[must_use]
+    pub fn cell_m(&self) -> f32 {
+        self.cell_m
+    }
+
+    /// Squared distance from `p` to the nearest point in cell `index`, or `best` if none is
+    /// nearer.
+    #[inline]
+    fn scan(&self, index: usize, p: [f32; 3], best: f32) -> f32 {
+        let (start, end) = (self.starts[index] as usize, self.starts[index + 1] as usize);
+        let (xs, ys, zs) = (
+            &self.xs[start..end],
+            &self.ys[start..end],
+            &self.zs[start..end],
+        );
+        scan_min_sq(xs, ys, zs, p, best)
+    }
+
+    /// The exact nearest-neighbour distance (m) from `p` when the grid settles it within
+    /// [`MAX_RING`] rings, else `None` (also for a point outside the grid or not finite).
+    ///
+    /// ```
+    /// use umr_core::segmentation::cell_grid::CellGrid;
+    /// let grid = CellGrid::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], 0.25, 8.0).unwrap();
+    /// let d = grid.nearest_distance_m([0.02, 0.1, 0.0]).unwrap();
+    /// assert!((d - 0.0104f32.sqrt()).abs() < 1e-6);
+    /// // A query whose own cell is empty is left to the box tree.
+    /// assert!(grid.nearest_distance_m([0.9, 0.0, 0.0]).is_none());
+    /// ```
+    #[must_use]
+    pub fn nearest_distance_m(&self, p: [f32; 3]) -> Option<f32> {
+        self.nearest_distance_sq(p, MAX_RING).ok().map(f32::sqrt)
+    }
+
+    /// The squared nearest-neighbour distance from `p` searching at most `max_ring` rings:
+    /// `Ok(exact)`, or `Err(upper)` with the smallest squared distance seen (an upper bound
+    /// of the answer; `f32::INFINITY` for a point outside the grid or not finite).
+    ///
+    /// # Errors
+    /// `Err` when the rings searched do not settle the answer.
+    pub fn nearest_distance_sq(&self, p: [f32; 3], max_ring: i64) -> Result<f32, f32> {
+        let mut c = [0i64; 3];
+        for a in 0..3 {
+            let u = (p[a] - self.origin[a]) * self.inv_cell;
+            // Outside the grid, or NaN: the tree answers.
+            if !(u >= 0.0 && u < self.dims[a] as f32) {
+                return Err(f32::INFINITY);
+            }
+            #[allow(clippy::cast_possible_truncation)]
+            let ca = (u.floor() as i64).min(self.dims[a] - 1);
+            c[a] = ca;
+        }
+        let index = |c: [i64; 3]| -> usize {
+            usize::try_from(c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])).unwrap_or(0)
+        };
+        let mut best = self.scan(index(c), p, f32::INFINITY);
+        if best == f32::INFINITY {
+            // An empty cell: most such queries lie well off the cloud, where one ring rarely
+            // settles them.
+            return Err(best);
+        }
+        // Distance from p to the low and high face of its own cell, per axis.
+        let low_face = |a: usize| p[a] - (self.origin[a] + c[a] as f32 * self.cell_m);
+        let high_face = |a: usize| (self.origin[a] + (c[a] + 1) as f32 * self.cell_m) - p[a];
+        for ring in 1..=max_ring {
+            let h = self.cell_m;
+            let r = ring as f32;
+            // Gap along axis a between p and the cells at offset o (|o| ≤ ring).
+            let gap = |a: usize, o: i64| -> f32 {
+                match o.cmp(&0) {
+                    std::cmp::Ordering::Less => low_face(a) + (-o - 1) as f32 * h,
+                    std::cmp::Ordering::Equal => 0.0,
+                    std::cmp::Ordering::Greater => high_face(a) + (o - 1) as f32 * h,
+                }
+            };
+            for oz in -ring..=ring {
+                let z = c[2] + oz;
+                if z < 0 || z >= self.dims[2] {
+                    continue;
+                }
+                let gz = gap(2, oz);
+                let gz2 = gz * gz;
+                if gz2 >= best {
+                    continue;
+                }
+                for oy in -ring..=ring {
+                    let y = c[1] + oy;
+                    if y < 0 || y >= self.dims[1] {
+                        continue;
+                    }
+                    let gy = gap(1, oy);
+                    let gzy2 = gz2 + gy * gy;
+                    if gzy2 >= best {
+                        continue;
+                    }
+                    let on_shell_zy = oz.abs() == ring || oy.abs() == ring;
+                    for ox in -ring..=ring {
+                        // Only the shell of this ring: the inside was scanned before.
+                        if !on_shell_zy && ox.abs() != ring {
+                            continue;
+                        }
+                        let x = c[0] + ox;
+                        if x < 0 || x >= self.dims[0] {
+                            continue;
+                        }
+                        let gx = gap(0, ox);
+                        if gzy2 + gx * gx >= best {
+                            continue;
+                        }
+                        best = self.scan(index([x, y, z]), p, best);
+                    }
+                }
+            }
+            // Every point outside the block c ± ring is at least `bound` away.
+            let mut bound = f32::INFINITY;
+            for (a, &ca) in c.iter().enumerate() {
+                if ca - ring > 0 {
+                    bound = bound.min(low_face(a) + r * h);
+                }
+                if ca + ring < self.dims[a] - 1 {
+                    bound = bound.min(high_face(a) + r * h);
+                }
+            }
+            if best <= bound * bound {
+                return Ok(best);
+            }
+        }
+        Err(best)
+    }
+}
