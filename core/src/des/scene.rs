@@ -30,7 +30,7 @@ use super::table::TablePlane;
 use crate::episode::Episode;
 use crate::geometry::Pose;
 use crate::segmentation::cues::carries;
-use crate::segmentation::nearest::median_spacing_m;
+use crate::segmentation::nearest::{bounding_box, median_spacing_m};
 
 /// What a point of a frame belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -99,22 +99,30 @@ fn to_array(v: &Point3<f64>) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
+/// The `total` values of a per-point layer, as numbers.
+fn layer_values(episode: &Episode, name: &str, total: usize) -> Option<Result<Vec<f64>, DesError>> {
+    let layer = episode.layer(name)?;
+    Some(
+        layer
+            .array
+            .data
+            .to_f64_vec()
+            .filter(|v| v.len() == total)
+            .ok_or_else(|| DesError::BadLayer {
+                layer: name.into(),
+                message: format!("expected {total} numeric values (T, N)"),
+            }),
+    )
+}
+
 /// Foreground per point and frame, and labels where the file has them.
 fn foreground(
     episode: &Episode,
     config: &DesConfig,
 ) -> Result<(Vec<bool>, Option<Vec<i64>>), DesError> {
     let total = episode.frames() * episode.points_per_frame();
-    if let Some(layer) = episode.layer("labels") {
-        let values = layer
-            .array
-            .data
-            .to_f64_vec()
-            .filter(|v| v.len() == total)
-            .ok_or_else(|| DesError::BadLayer {
-                layer: "labels".into(),
-                message: format!("expected {total} numeric values (T, N)"),
-            })?;
+    if let Some(values) = layer_values(episode, "labels", total) {
+        let values = values?;
         #[allow(clippy::cast_possible_truncation)]
         let labels: Vec<i64> = values.iter().map(|&v| v.round() as i64).collect();
         let mut counts: BTreeMap<i64, usize> = BTreeMap::new();
@@ -130,16 +138,12 @@ fn foreground(
             Some(labels),
         ));
     }
-    if let Some(layer) = episode.layer(crate::segmentation::teacher::FOREGROUND_LAYER) {
-        let values = layer
-            .array
-            .data
-            .to_f64_vec()
-            .filter(|v| v.len() == total)
-            .ok_or_else(|| DesError::BadLayer {
-                layer: "foreground".into(),
-                message: format!("expected {total} numeric values (T, N)"),
-            })?;
+    if let Some(values) = layer_values(
+        episode,
+        crate::segmentation::teacher::FOREGROUND_LAYER,
+        total,
+    ) {
+        let values = values?;
         let threshold = f64::from(config.foreground_threshold);
         return Ok((values.iter().map(|&q| q > threshold).collect(), None));
     }
@@ -181,18 +185,6 @@ pub fn euclidean_clusters(points: &[[f32; 3]], radius_m: f32) -> Vec<Vec<usize>>
         clusters.push(members);
     }
     clusters
-}
-
-fn point_box(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
-    let mut lo = [f32::INFINITY; 3];
-    let mut hi = [f32::NEG_INFINITY; 3];
-    for p in points {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    (lo, hi)
 }
 
 impl Scene {
@@ -301,7 +293,7 @@ impl Scene {
                 id: objects.len(),
                 label: *label,
                 world_from_obj,
-                obj_box: point_box(&obj_points),
+                obj_box: bounding_box(&obj_points),
                 obj_points,
                 source_poses: vec![world_from_obj; t_count],
             });

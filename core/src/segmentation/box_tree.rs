@@ -16,6 +16,8 @@
 //! from an upper bound already known (from a [`super::cell_grid::CellGrid`] search that did not
 //! settle), which prunes from the first node on.
 
+use super::nearest::bounding_box;
+
 /// Most points in a leaf.
 pub const LEAF_SIZE: usize = 32;
 
@@ -36,18 +38,6 @@ pub struct BoxTree {
     xs: Vec<f32>,
     ys: Vec<f32>,
     zs: Vec<f32>,
-}
-
-fn tight_box(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
-    let mut lo = [f32::INFINITY; 3];
-    let mut hi = [f32::NEG_INFINITY; 3];
-    for p in points {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    (lo, hi)
 }
 
 #[inline]
@@ -97,7 +87,7 @@ impl BoxTree {
         }
         let mut sorted = points.to_vec();
         let mut nodes = Vec::with_capacity(2 * points.len() / LEAF_SIZE + 2);
-        let (lo, hi) = tight_box(&sorted);
+        let (lo, hi) = bounding_box(&sorted);
         nodes.push(Node {
             lo,
             hi,
@@ -121,7 +111,7 @@ impl BoxTree {
                 .select_nth_unstable_by(mid - start, |p, q| p[axis].total_cmp(&q[axis]));
             let child = nodes.len();
             for (s, e) in [(start, mid), (mid, end)] {
-                let (lo, hi) = tight_box(&sorted[s..e]);
+                let (lo, hi) = bounding_box(&sorted[s..e]);
                 nodes.push(Node {
                     lo,
                     hi,

@@ -119,10 +119,9 @@ impl CloudTree {
     }
 }
 
-/// An order of `points` that keeps neighbours together (Morton order of a 1 mm-ish grid over
-/// their bounding box): querying a tree in this order reuses the cache between queries.
+/// The axis-aligned bounding box `(lo, hi)` of `points` (infinite, inverted for none).
 #[must_use]
-pub fn spatial_order(points: &[[f32; 3]]) -> Vec<u32> {
+pub fn bounding_box(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
     let mut lo = [f32::INFINITY; 3];
     let mut hi = [f32::NEG_INFINITY; 3];
     for p in points {
@@ -131,6 +130,14 @@ pub fn spatial_order(points: &[[f32; 3]]) -> Vec<u32> {
             hi[a] = hi[a].max(p[a]);
         }
     }
+    (lo, hi)
+}
+
+/// An order of `points` that keeps neighbours together (Morton order of a 1 mm-ish grid over
+/// their bounding box): querying a tree in this order reuses the cache between queries.
+#[must_use]
+pub fn spatial_order(points: &[[f32; 3]]) -> Vec<u32> {
+    let (lo, hi) = bounding_box(points);
     let scale: Vec<f32> = (0..3)
         .map(|a| {
             let extent = hi[a] - lo[a];
