@@ -469,7 +469,8 @@ fn attachment(
 }
 
 /// Distance (m) from `p` to the nearest point of `object` at pose `world_from_obj`.
-fn distance_to_object(object: &SceneObject, world_from_obj: &Pose, p: &Vector3<f64>) -> f64 {
+#[must_use]
+pub fn distance_to_object(object: &SceneObject, world_from_obj: &Pose, p: &Vector3<f64>) -> f64 {
     let local = world_from_obj.inverse() * Point3::from(*p);
     object
         .obj_points

@@ -12,11 +12,11 @@
 //! lower), or to the table (`None`), which is never moved. Ranges are half-open and tile
 //! `[0, T)`.
 
-use nalgebra::{Point3, Vector3};
+use nalgebra::Point3;
 use serde::Serialize;
 
 use super::config::DesConfig;
-use super::scene::Scene;
+use super::scene::{Scene, distance_to_object};
 use crate::geometry::Pose;
 
 /// What a stage is.
@@ -53,17 +53,6 @@ impl Stage {
     pub fn is_skill(&self) -> bool {
         matches!(self.kind, StageKind::Grasp | StageKind::Place)
     }
-}
-
-fn object_distance(scene: &Scene, j: usize, pose: &Pose, p: &Vector3<f64>) -> f64 {
-    let local = pose.inverse() * Point3::from(*p);
-    scene.objects[j]
-        .obj_points
-        .iter()
-        .map(|q| {
-            (Vector3::new(f64::from(q[0]), f64::from(q[1]), f64::from(q[2])) - local.coords).norm()
-        })
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// The object that `held` rests on at frame `t`, if any.
@@ -117,8 +106,9 @@ pub fn find_stages(scene: &Scene, world_from_ee: &[Pose], config: &DesConfig) ->
             continue;
         }
         let grasp_pose = scene.objects[j].source_poses[close.saturating_sub(1).max(cursor)];
-        let near_object =
-            |t: usize| object_distance(scene, j, &grasp_pose, &position(t)) < config.skill_radius_m;
+        let near_object = |t: usize| {
+            distance_to_object(&scene.objects[j], &grasp_pose, &position(t)) < config.skill_radius_m
+        };
         let mut grasp_start = close;
         while grasp_start > cursor && near_object(grasp_start - 1) {
             grasp_start -= 1;
