@@ -341,3 +341,33 @@ fn a_running_segmentation_can_be_cancelled() {
             .is_none()
     );
 }
+
+#[test]
+fn des_panel_analyses_samples_previews_and_goes_back_to_the_source() {
+    let mut harness = harness();
+    harness.run();
+    let source = harness.state().state.episode.clone().unwrap();
+    harness.get_by_label("Analyse scene").click();
+    harness.run();
+    harness.get_by_label_contains("1 object(s)");
+    harness.get_by_label_contains("grasp [");
+    assert!(!harness.state().des_panel.stages().is_empty());
+    harness.get_by_label("Sample").click();
+    harness.run();
+    // The 3D view now shows the edited episode: moved points and end-effector poses, the
+    // same frames; the chunk follows the edited poses.
+    let edited = harness.state().state.episode.clone().unwrap();
+    assert!(harness.state().des_panel.showing_edited());
+    assert_eq!(edited.frames(), source.frames());
+    assert_ne!(edited.points(), source.points());
+    assert_ne!(edited.world_from_ee(), source.world_from_ee());
+    let p = harness.state().des_panel.perturbations()[0];
+    assert!(p.offset_u_m != 0.0 || p.offset_v_m != 0.0 || p.yaw_rad != 0.0);
+    // Back to the source, exactly.
+    harness.get_by_label("show edited").click();
+    harness.run();
+    let back = harness.state().state.episode.clone().unwrap();
+    assert!(!harness.state().des_panel.showing_edited());
+    assert_eq!(back.points(), source.points());
+    assert_eq!(back.world_from_ee(), source.world_from_ee());
+}

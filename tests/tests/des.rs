@@ -5,6 +5,8 @@
 // Exact float comparisons are deliberate: unchanged points must be bit-identical.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
 
+use std::sync::Arc;
+
 use nalgebra::{Point3, Vector3};
 use umr_core::des::perturbation::planar;
 use umr_core::des::{Des, DesConfig, PointClass, StageKind};
@@ -65,7 +67,7 @@ fn assert_pose_eq(a: &Pose, b: &Pose, tol: f64, what: &str) {
 
 /// Every invariant the issue lists, for one source and a few seeds.
 fn check_invariants(source: &Episode, seeds: std::ops::Range<u64>) {
-    let des = Des::new(source, DesConfig::default()).unwrap();
+    let des = Des::new(Arc::new(source.clone()), DesConfig::default()).unwrap();
     let world_from_ee = source.world_from_ee();
     let n = source.points_per_frame();
     assert!(!des.scene.objects.is_empty(), "no object found");
@@ -156,7 +158,7 @@ fn check_invariants(source: &Episode, seeds: std::ops::Range<u64>) {
 fn synthetic_pick_and_place_keeps_every_invariant() {
     for seed in [1, 2] {
         let source = synthetic(seed);
-        let des = Des::new(&source, DesConfig::default()).unwrap();
+        let des = Des::new(Arc::new(source.clone()), DesConfig::default()).unwrap();
         // The picked and the untouched cube are objects, the gripper is not.
         assert_eq!(
             des.scene.objects.len(),
@@ -200,7 +202,7 @@ fn synthetic_pick_and_place_keeps_every_invariant() {
 #[test]
 fn hand_set_perturbation_moves_the_grasp_with_the_object() {
     let source = synthetic(3);
-    let des = Des::new(&source, DesConfig::default()).unwrap();
+    let des = Des::new(Arc::new(source.clone()), DesConfig::default()).unwrap();
     let picked = des
         .scene
         .objects
@@ -248,7 +250,7 @@ fn perturbations_that_leave_the_table_are_rejected_and_counted() {
         max_attempts: 20,
         ..DesConfig::default()
     };
-    let des = Des::new(&source, config).unwrap();
+    let des = Des::new(Arc::new(source.clone()), config).unwrap();
     match des.augment(0) {
         Err(umr_core::des::DesError::NoValidPerturbation {
             attempts,
@@ -273,7 +275,7 @@ fn shared_episodes_keep_every_invariant() {
 #[test]
 fn an_episode_without_foreground_or_labels_is_a_clear_error() {
     let scene = scenes::pick_and_place(80, [0.1, 0.0], [0.25, 0.15], [-0.15, 0.2], 5);
-    let error = Des::new(&scene.episode, DesConfig::default())
+    let error = Des::new(Arc::new(scene.episode), DesConfig::default())
         .err()
         .unwrap();
     assert!(error.to_string().contains("umr segment"), "{error}");

@@ -97,7 +97,8 @@ pub fn run(
         );
     }
     let analysed = Instant::now();
-    let des = Des::new(&episode, options.config.clone()).map_err(|e| des_error(input, &e))?;
+    let des =
+        Des::new(Arc::new(episode), options.config.clone()).map_err(|e| des_error(input, &e))?;
     let analysis_s = analysed.elapsed().as_secs_f64();
     std::fs::create_dir_all(&options.out).map_err(|error| {
         AppError::InvalidArgument(format!("{}: cannot create: {error}", options.out.display()))

@@ -11,6 +11,7 @@ use egui_plot::{Legend, Line, Plot, PlotPoints, VLine};
 use umr_core::episode::summary::GripperEventKind;
 use umr_core::geometry::se3::rotation_distance_rad;
 
+use super::des_panel::{DesPanel, stage_color};
 use super::inbox::FileInbox;
 use super::segment_job::{JobState, SegmentJob};
 use super::state::ViewerState;
@@ -35,6 +36,8 @@ pub struct ViewerApp {
     segment_job: Option<SegmentJob>,
     segment_progress: Option<(usize, usize)>,
     segment_status: Option<String>,
+    /// The Data-Efficient Strategy panel.
+    pub des_panel: DesPanel,
 }
 
 /// What the 3D view last drew: which episode (by [`ViewerState::episode_revision`]) and frame.
@@ -64,6 +67,7 @@ impl ViewerApp {
             segment_job: None,
             segment_progress: None,
             segment_status: None,
+            des_panel: DesPanel::default(),
         }
     }
 
@@ -216,6 +220,8 @@ impl ViewerApp {
                     self.controls_ui(ui);
                     ui.separator();
                     self.foreground_ui(ui);
+                    ui.separator();
+                    self.des_panel.ui(&mut self.state, ui);
                 });
             });
         egui::Panel::bottom("umr_timeline").show(ui, |ui| self.timeline_ui(ui));
@@ -519,6 +525,7 @@ impl ViewerApp {
     }
 
     fn timeline_ui(&mut self, ui: &mut egui::Ui) {
+        let stages = self.des_panel.stages().to_vec();
         let state = &mut self.state;
         let frames = state.frames();
         ui.horizontal(|ui| {
@@ -551,10 +558,22 @@ impl ViewerApp {
             if slider.changed() {
                 state.set_frame(frame);
             }
-            // Gripper events marked under the slider.
+            // Gripper events marked under the slider, DES stages as a strip above it.
             if frames > 1 {
                 let rect = slider.rect;
                 let width = (rect.width() - 60.0).max(1.0);
+                for stage in &stages {
+                    let x = |t: usize| {
+                        rect.left() + width * t.min(frames - 1) as f32 / (frames - 1) as f32
+                    };
+                    ui.painter().line_segment(
+                        [
+                            egui::pos2(x(stage.start), rect.top() + 1.0),
+                            egui::pos2(x(stage.end), rect.top() + 1.0),
+                        ],
+                        (3.0, stage_color(stage.kind)),
+                    );
+                }
                 for event in &state.events {
                     let x = rect.left() + width * event.frame as f32 / (frames - 1) as f32;
                     let color = match event.kind {

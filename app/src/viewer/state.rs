@@ -161,6 +161,16 @@ impl ViewerState {
         self.overlay_revision += 1;
     }
 
+    /// Replace the open episode by an edited version of itself (the same frames and points per
+    /// frame, moved points and end-effector poses, e.g. a DES preview): frame, camera and
+    /// playback stay; the chunk and the residuals follow the new poses.
+    pub fn replace_motion(&mut self, episode: Episode) {
+        self.episode = Some(Arc::new(episode));
+        self.episode_revision += 1;
+        self.recompute_residuals();
+        self.recompute_chunk();
+    }
+
     /// Go to frame `t` (clamped).
     pub fn set_frame(&mut self, t: usize) {
         let last = self.frames().saturating_sub(1);

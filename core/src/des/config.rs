@@ -16,7 +16,8 @@ pub struct DesConfig {
     pub foreground_threshold: f32,
     /// Euclidean clustering joins points closer than this many sampling spacings.
     pub cluster_spacings: f32,
-    /// Clusters with fewer points are noise, not objects.
+    /// Clusters with fewer points are noise, not objects (8: a 5 cm cube keeps about 20
+    /// points in a 2048-point cloud of a table scene).
     pub min_object_points: usize,
     /// A point within this many spacings (at least [`Self::min_match_m`]) of an object's
     /// tracked points belongs to that object in a frame.
@@ -60,7 +61,7 @@ impl Default for DesConfig {
             max_attempts: 100,
             foreground_threshold: 0.5,
             cluster_spacings: 2.5,
-            min_object_points: 15,
+            min_object_points: 8,
             match_spacings: 2.0,
             min_match_m: 0.01,
             gripper_match_m: 0.025,

@@ -20,11 +20,13 @@ pub mod stages;
 pub mod table;
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 use serde::Serialize;
 
 pub use config::DesConfig;
 pub use edit::{Edit, Rejection};
+pub use perturbation::PlanarPerturbation;
 pub use scene::{PointClass, Scene};
 pub use stages::{Stage, StageKind};
 
@@ -81,9 +83,9 @@ pub enum DesError {
 }
 
 /// A source demonstration analysed for DES.
-pub struct Des<'a> {
+pub struct Des {
     /// The source.
-    pub source: &'a Episode,
+    pub source: Arc<Episode>,
     /// Its scene.
     pub scene: Scene,
     /// Its stages.
@@ -101,6 +103,8 @@ pub struct Augmentation {
     pub points: Vec<[f32; 3]>,
     /// The seed it was drawn from.
     pub seed: u64,
+    /// The accepted perturbation of each object, in table coordinates.
+    pub planar: Vec<PlanarPerturbation>,
     /// The accepted perturbation of each object.
     pub perturbations: Vec<Pose>,
     /// The edit.
@@ -148,13 +152,13 @@ pub struct EpisodeReport {
     pub rejections: BTreeMap<String, usize>,
 }
 
-impl<'a> Des<'a> {
+impl Des {
     /// Analyse `source`.
     ///
     /// # Errors
     /// See [`Scene::analyse`].
-    pub fn new(source: &'a Episode, config: DesConfig) -> Result<Self, DesError> {
-        let scene = Scene::analyse(source, &config)?;
+    pub fn new(source: Arc<Episode>, config: DesConfig) -> Result<Self, DesError> {
+        let scene = Scene::analyse(&source, &config)?;
         let stages = stages::find_stages(&scene, source.world_from_ee(), &config);
         Ok(Self {
             source,
@@ -162,6 +166,17 @@ impl<'a> Des<'a> {
             stages,
             config,
         })
+    }
+
+    /// The world left-multipliers of planar perturbations, one per object.
+    #[must_use]
+    pub fn poses(&self, planar: &[PlanarPerturbation]) -> Vec<Pose> {
+        self.scene
+            .objects
+            .iter()
+            .zip(planar)
+            .map(|(o, p)| p.to_pose(&o.world_from_obj.translation.vector, &self.scene.table))
+            .collect()
     }
 
     /// Edit with the given perturbation per object.
@@ -197,21 +212,32 @@ impl<'a> Des<'a> {
         points
     }
 
+    /// The whole edited episode of an edit (see [`Self::episode`]).
+    ///
+    /// # Errors
+    /// [`DesError::Episode`] if the result does not validate.
+    pub fn edited_episode(&self, edit: &Edit) -> Result<Episode, DesError> {
+        self.build_episode(self.apply(edit), edit)
+    }
+
+    fn build_episode(&self, points: Vec<[f32; 3]>, edit: &Edit) -> Result<Episode, DesError> {
+        let mut parts: EpisodeParts = self.source.parts().clone();
+        parts.points = points;
+        parts.ee_pose = edit
+            .world_from_ee
+            .iter()
+            .map(Pose::to_homogeneous)
+            .collect();
+        Ok(Episode::new(parts)?)
+    }
+
     /// The whole edited episode: the source's frames, timestamps, gripper, instruction,
     /// colours and layers, with the augmentation's points and end-effector poses.
     ///
     /// # Errors
     /// [`DesError::Episode`] if the result does not validate.
     pub fn episode(&self, augmentation: &Augmentation) -> Result<Episode, DesError> {
-        let mut parts: EpisodeParts = self.source.parts().clone();
-        parts.points.clone_from(&augmentation.points);
-        parts.ee_pose = augmentation
-            .edit
-            .world_from_ee
-            .iter()
-            .map(Pose::to_homogeneous)
-            .collect();
-        Ok(Episode::new(parts)?)
+        self.build_episode(augmentation.points.clone(), &augmentation.edit)
     }
 
     /// Draw perturbations from `seed` until one passes the checks (at most
@@ -223,20 +249,19 @@ impl<'a> Des<'a> {
         let mut rng = SplitMix64::new(seed);
         let mut rejections: BTreeMap<String, usize> = BTreeMap::new();
         for _ in 0..self.config.max_attempts {
-            let perturbations: Vec<Pose> = self
+            let planar: Vec<PlanarPerturbation> = self
                 .scene
                 .objects
                 .iter()
-                .map(|o| {
-                    perturbation::sample(
+                .map(|_| {
+                    PlanarPerturbation::sample(
                         &mut rng,
-                        &o.world_from_obj.translation.vector,
-                        &self.scene.table,
                         self.config.translate_m,
                         self.config.yaw_rad,
                     )
                 })
                 .collect();
+            let perturbations = self.poses(&planar);
             let result = edit::edit(
                 &self.scene,
                 &self.stages,
@@ -249,6 +274,7 @@ impl<'a> Des<'a> {
                     return Ok(Augmentation {
                         points: self.apply(&edit),
                         seed,
+                        planar,
                         perturbations,
                         edit,
                         rejections,

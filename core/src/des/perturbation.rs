@@ -44,18 +44,36 @@ pub fn planar(
         * Pose::from_parts(Translation3::from(-centroid), UnitQuaternion::identity())
 }
 
-/// Draw a perturbation for an object at `centroid` on `table` (see the module docs).
-#[must_use]
-pub fn sample(
-    rng: &mut SplitMix64,
-    centroid: &Vector3<f64>,
-    table: &TablePlane,
-    radius_m: f64,
-    yaw_rad: f64,
-) -> Pose {
-    let r = radius_m * unit(rng).sqrt();
-    let phi = std::f64::consts::TAU * unit(rng);
-    let theta = yaw_rad * (2.0 * unit(rng) - 1.0);
-    let offset = table.axes[0] * (r * phi.cos()) + table.axes[1] * (r * phi.sin());
-    planar(centroid, &offset, &table.normal, theta)
+/// A planar perturbation in the table's own coordinates: what is sampled, and what the
+/// viewer's fields edit.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlanarPerturbation {
+    /// Translation along the table's first in-plane axis (m).
+    pub offset_u_m: f64,
+    /// Translation along its second in-plane axis (m).
+    pub offset_v_m: f64,
+    /// Yaw about the table normal through the object's centroid (rad).
+    pub yaw_rad: f64,
+}
+
+impl PlanarPerturbation {
+    /// Draw one (see the module docs).
+    #[must_use]
+    pub fn sample(rng: &mut SplitMix64, radius_m: f64, yaw_rad: f64) -> Self {
+        let r = radius_m * unit(rng).sqrt();
+        let phi = std::f64::consts::TAU * unit(rng);
+        let theta = yaw_rad * (2.0 * unit(rng) - 1.0);
+        Self {
+            offset_u_m: r * phi.cos(),
+            offset_v_m: r * phi.sin(),
+            yaw_rad: theta,
+        }
+    }
+
+    /// The world left-multiplier `H' H⁻¹` for an object at `centroid` on `table`.
+    #[must_use]
+    pub fn to_pose(&self, centroid: &Vector3<f64>, table: &TablePlane) -> Pose {
+        let offset = table.axes[0] * self.offset_u_m + table.axes[1] * self.offset_v_m;
+        planar(centroid, &offset, &table.normal, self.yaw_rad)
+    }
 }

@@ -1,0 +1,325 @@
+//! The viewer's Data-Efficient Strategy panel: analyse the open episode (objects, gripper,
+//! stages), edit each object's planar perturbation by hand or sample one from a seed, preview
+//! the edited episode live in the 3D view (points, trajectory, World Flow and Ego Trajectory
+//! of the edit; the panel keeps the source to go back to), mark the stages on the timeline,
+//! and (natively) export N sampled episodes with `des.json`, as `umr augment` does.
+
+use std::sync::Arc;
+
+use umr_core::des::edit::stage_kind_name;
+use umr_core::des::{Des, DesConfig, PlanarPerturbation, Stage, StageKind};
+use umr_core::episode::Episode;
+
+use super::state::ViewerState;
+
+/// The panel's state.
+pub struct DesPanel {
+    des: Option<Des>,
+    /// The viewer's episode revision this panel last saw or set.
+    revision: u64,
+    planar: Vec<PlanarPerturbation>,
+    selected: usize,
+    seed: u64,
+    show_edited: bool,
+    showing_edited: bool,
+    status: Option<String>,
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
+    export_count: usize,
+    #[cfg(not(target_arch = "wasm32"))]
+    export: Option<std::sync::mpsc::Receiver<String>>,
+}
+
+impl Default for DesPanel {
+    fn default() -> Self {
+        Self {
+            des: None,
+            revision: 0,
+            planar: Vec::new(),
+            selected: 0,
+            seed: 0,
+            show_edited: true,
+            showing_edited: false,
+            status: None,
+            export_count: 10,
+            #[cfg(not(target_arch = "wasm32"))]
+            export: None,
+        }
+    }
+}
+
+/// Colour of a stage kind on the timeline.
+#[must_use]
+pub fn stage_color(kind: StageKind) -> egui::Color32 {
+    match kind {
+        StageKind::Motion => egui::Color32::from_rgb(120, 120, 120),
+        StageKind::Grasp => egui::Color32::from_rgb(255, 170, 40),
+        StageKind::Carry => egui::Color32::from_rgb(90, 200, 120),
+        StageKind::Place => egui::Color32::from_rgb(80, 160, 255),
+    }
+}
+
+impl DesPanel {
+    /// The stages of the analysed episode (empty before an analysis).
+    #[must_use]
+    pub fn stages(&self) -> &[Stage] {
+        self.des.as_ref().map_or(&[], |d| d.stages.as_slice())
+    }
+
+    /// Whether the 3D view shows the edited episode.
+    #[must_use]
+    pub fn showing_edited(&self) -> bool {
+        self.showing_edited
+    }
+
+    /// The current perturbations (table coordinates), one per object.
+    #[must_use]
+    pub fn perturbations(&self) -> &[PlanarPerturbation] {
+        &self.planar
+    }
+
+    /// Analyse the open episode.
+    pub fn analyse(&mut self, state: &ViewerState) {
+        let Some(episode) = &state.episode else {
+            return;
+        };
+        match Des::new(Arc::clone(episode), DesConfig::default()) {
+            Ok(des) => {
+                self.planar = vec![PlanarPerturbation::default(); des.scene.objects.len()];
+                self.selected = 0;
+                self.status = Some(format!(
+                    "{} object(s), {} gripper point(s), {} stage(s)",
+                    des.scene.objects.len(),
+                    des.scene.gripper_points,
+                    des.stages.len()
+                ));
+                self.des = Some(des);
+            }
+            Err(error) => {
+                self.des = None;
+                self.status = Some(error.to_string());
+            }
+        }
+        self.revision = state.episode_revision;
+        self.showing_edited = false;
+    }
+
+    /// Draw a perturbation for every object from the panel's seed (then advance the seed).
+    pub fn sample(&mut self) {
+        let Some(des) = &self.des else { return };
+        match des.augment(self.seed) {
+            Ok(augmentation) => {
+                self.planar = augmentation.planar;
+                self.status = Some(format!("sampled seed {}", self.seed));
+            }
+            Err(error) => self.status = Some(error.to_string()),
+        }
+        self.seed += 1;
+    }
+
+    /// Show the edited episode (or the source) in the viewer as the panel's settings say.
+    fn update_preview(&mut self, state: &mut ViewerState) {
+        let Some(des) = &self.des else { return };
+        if self.show_edited {
+            match des.edit(&des.poses(&self.planar)) {
+                Ok(edit) => match des.edited_episode(&edit) {
+                    Ok(episode) => {
+                        state.replace_motion(episode);
+                        self.showing_edited = true;
+                        if self
+                            .status
+                            .as_deref()
+                            .is_some_and(|s| s.starts_with("rejected"))
+                        {
+                            self.status = None;
+                        }
+                    }
+                    Err(error) => self.status = Some(error.to_string()),
+                },
+                Err(error) => self.status = Some(format!("rejected: {error}")),
+            }
+        } else if self.showing_edited {
+            state.replace_motion(Episode::clone(&des.source));
+            self.showing_edited = false;
+        }
+        self.revision = state.episode_revision;
+    }
+
+    /// The objects (pick one) and the fields of the picked one's perturbation; whether a
+    /// field changed.
+    fn objects_ui(&mut self, ui: &mut egui::Ui) -> bool {
+        let mut changed = false;
+        let Some(des) = &self.des else { return false };
+        for object in &des.scene.objects {
+            let c = object.world_from_obj.translation.vector;
+            let text = format!(
+                "object {} ({} points{}) at ({:.3}, {:.3}, {:.3})",
+                object.id,
+                object.obj_points.len(),
+                object
+                    .label
+                    .map_or(String::new(), |l| format!(", label {l}")),
+                c.x,
+                c.y,
+                c.z
+            );
+            if ui
+                .selectable_label(self.selected == object.id, text)
+                .clicked()
+            {
+                self.selected = object.id;
+            }
+        }
+        if let Some(p) = self.planar.get_mut(self.selected) {
+            ui.horizontal(|ui| {
+                ui.label("move u");
+                changed |= ui
+                    .add(
+                        egui::DragValue::new(&mut p.offset_u_m)
+                            .speed(0.002)
+                            .range(-0.5..=0.5)
+                            .suffix(" m"),
+                    )
+                    .changed();
+                ui.label("v");
+                changed |= ui
+                    .add(
+                        egui::DragValue::new(&mut p.offset_v_m)
+                            .speed(0.002)
+                            .range(-0.5..=0.5)
+                            .suffix(" m"),
+                    )
+                    .changed();
+            });
+            ui.horizontal(|ui| {
+                ui.label("yaw");
+                changed |= ui
+                    .add(
+                        egui::DragValue::new(&mut p.yaw_rad)
+                            .speed(0.01)
+                            .range(-std::f64::consts::PI..=std::f64::consts::PI)
+                            .suffix(" rad"),
+                    )
+                    .changed();
+                if ui.button("Reset").clicked() {
+                    *p = PlanarPerturbation::default();
+                    changed = true;
+                }
+            });
+        }
+        changed
+    }
+
+    /// Draw the panel.
+    pub fn ui(&mut self, state: &mut ViewerState, ui: &mut egui::Ui) {
+        ui.heading("Data-Efficient Strategy");
+        // Another episode (or new layers) since the analysis: start over.
+        if self.des.is_some() && state.episode_revision != self.revision {
+            self.des = None;
+            self.showing_edited = false;
+            self.status = Some("the episode changed: analyse again".into());
+        }
+        if ui
+            .add_enabled(state.episode.is_some(), egui::Button::new("Analyse scene"))
+            .on_hover_text("table, objects, gripper and stages (needs labels or a foreground)")
+            .clicked()
+        {
+            self.analyse(state);
+        }
+        if let Some(status) = &self.status {
+            ui.small(status.clone());
+        }
+        let mut changed = false;
+        if let Some(des) = &self.des {
+            ui.small(
+                des.stages
+                    .iter()
+                    .map(|s| {
+                        format!(
+                            "{} [{}, {}){}",
+                            stage_kind_name(s.kind),
+                            s.start,
+                            s.end,
+                            s.object.map_or(String::new(), |o| format!(" obj {o}"))
+                        )
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            );
+            changed |= self.objects_ui(ui);
+            ui.horizontal(|ui| {
+                ui.add(egui::DragValue::new(&mut self.seed).prefix("seed "));
+                if ui
+                    .button("Sample")
+                    .on_hover_text("draw a perturbation for every object")
+                    .clicked()
+                {
+                    self.sample();
+                    changed = true;
+                }
+            });
+            changed |= ui.checkbox(&mut self.show_edited, "show edited").changed();
+            #[cfg(not(target_arch = "wasm32"))]
+            self.export_ui(state, ui);
+        }
+        if changed {
+            self.update_preview(state);
+        }
+        #[cfg(not(target_arch = "wasm32"))]
+        if let Some(receiver) = &self.export {
+            match receiver.try_recv() {
+                Ok(report) => {
+                    self.status = Some(report);
+                    self.export = None;
+                }
+                Err(std::sync::mpsc::TryRecvError::Empty) => ui.ctx().request_repaint(),
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => self.export = None,
+            }
+        }
+    }
+
+    /// Export N sampled episodes next to the source file, as `umr augment` does.
+    #[cfg(not(target_arch = "wasm32"))]
+    fn export_ui(&mut self, state: &ViewerState, ui: &mut egui::Ui) {
+        let source = std::path::PathBuf::from(&state.source);
+        let folder = source.with_file_name(format!(
+            "{}_des",
+            source
+                .file_stem()
+                .map_or_else(|| "episode".into(), |s| s.to_string_lossy())
+        ));
+        ui.horizontal(|ui| {
+            ui.add(
+                egui::DragValue::new(&mut self.export_count)
+                    .range(1..=10_000)
+                    .prefix("N "),
+            );
+            let busy = self.export.is_some();
+            if ui
+                .add_enabled(!busy && source.is_file(), egui::Button::new("Export"))
+                .on_hover_text(format!(
+                    "write N episodes and des.json to {}",
+                    folder.display()
+                ))
+                .clicked()
+            {
+                let options = crate::commands::augment::AugmentOptions {
+                    count: self.export_count,
+                    seed: self.seed,
+                    config: DesConfig::default(),
+                    out: folder.clone(),
+                    force: true,
+                };
+                let (sender, receiver) = std::sync::mpsc::channel();
+                std::thread::spawn(move || {
+                    let stop = std::sync::atomic::AtomicBool::new(false);
+                    let report =
+                        crate::commands::augment::run(&source, &options, &mut |_, _| {}, &stop)
+                            .unwrap_or_else(|e| e.to_string());
+                    let _ = sender.send(report);
+                });
+                self.export = Some(receiver);
+                self.status = Some(format!("exporting to {} ...", folder.display()));
+            }
+        });
+    }
+}
