@@ -533,3 +533,53 @@ fn augment_writes_episodes_and_des_json_and_protects_its_input() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn augment_interrupted_by_ctrl_c_leaves_only_complete_files() {
+    let dir = temp_dir("augment_interrupt");
+    let source = dir.join("source.npz");
+    std::fs::copy(sample(), &source).unwrap();
+    let out = dir.join("des");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_umr"))
+        .args(["augment", source.to_str().unwrap(), "--count", "200", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait for the first episode, then interrupt.
+    let started = std::time::Instant::now();
+    while !out.join("source_des_0.npz").exists() {
+        assert!(started.elapsed().as_secs() < 120, "no episode written");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let exit = child.wait().unwrap();
+    let json: Value =
+        serde_json::from_slice(&std::fs::read(out.join("des.json")).unwrap()).unwrap();
+    let listed: Vec<String> = json["episodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["file"].as_str().unwrap().to_string())
+        .collect();
+    let mut on_disk: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|name| name != "des.json")
+        .collect();
+    on_disk.sort();
+    let mut expected = listed.clone();
+    expected.sort();
+    // No temporary file left, every file complete and listed, and it stopped early.
+    assert_eq!(on_disk, expected, "exit {exit:?}");
+    assert!(listed.len() < 200, "not interrupted");
+    for name in &listed {
+        read(&out.join(name));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
