@@ -541,7 +541,13 @@ fn augment_interrupted_by_ctrl_c_leaves_only_complete_files() {
     std::fs::copy(sample(), &source).unwrap();
     let out = dir.join("des");
     let mut child = Command::new(env!("CARGO_BIN_EXE_umr"))
-        .args(["augment", source.to_str().unwrap(), "--count", "200", "--out"])
+        .args([
+            "augment",
+            source.to_str().unwrap(),
+            "--count",
+            "200",
+            "--out",
+        ])
         .arg(&out)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
