@@ -2,7 +2,8 @@
 //! step frames with the keyboard and the buttons, toggle the frame switch, and show a bad file's
 //! error while keeping the open episode.
 
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+// Exact float comparisons are deliberate: unmoved points are bit-identical copies.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
@@ -363,11 +364,29 @@ fn des_panel_analyses_samples_previews_and_goes_back_to_the_source() {
     assert_ne!(edited.world_from_ee(), source.world_from_ee());
     let p = harness.state().des_panel.perturbations()[0];
     assert!(p.offset_u_m != 0.0 || p.offset_v_m != 0.0 || p.yaw_rad != 0.0);
+    // The original is ghosted under the edit: its path, its pose, and the points it moved.
+    let reference = harness.state().state.reference.clone().unwrap();
+    let chunk = harness.state().state.chunk.clone().unwrap();
+    let options = umr_app::render::scene::OverlayOptions::default();
+    let plain = umr_app::render::scene::overlay(&edited, &chunk, &options);
+    let ghosted =
+        umr_app::render::scene::overlay_with_reference(&edited, &chunk, &options, Some(&reference));
+    let t = chunk.frame;
+    let moved = (0..edited.points_per_frame())
+        .filter(|&i| edited.frame_points(t)[i] != reference.frame_points(t)[i])
+        .count();
+    assert!(moved > 0);
+    assert_eq!(ghosted.ghosts.len(), plain.ghosts.len() + moved);
+    assert_eq!(
+        ghosted.lines.len(),
+        plain.lines.len() + 2 * (edited.frames() - 1) + 6
+    );
     // Back to the source, exactly.
     harness.get_by_label("show edited").click();
     harness.run();
     let back = harness.state().state.episode.clone().unwrap();
     assert!(!harness.state().des_panel.showing_edited());
+    assert!(harness.state().state.reference.is_none());
     assert_eq!(back.points(), source.points());
     assert_eq!(back.world_from_ee(), source.world_from_ee());
 }

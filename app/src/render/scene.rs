@@ -357,3 +357,52 @@ pub fn overlay(episode: &Episode, chunk: &UmrChunk, options: &OverlayOptions) ->
     });
     out
 }
+
+/// Grey of the ghosted original under an edited episode.
+pub const REFERENCE_COLOR: [u8; 4] = [150, 150, 150, 255];
+
+/// [`overlay`], plus the ghosted original when `episode` is an edit of `reference` (same
+/// frames and points): the reference's end-effector path, its pose at the chunk's frame, and
+/// its points of that frame that the edit moved.
+#[must_use]
+pub fn overlay_with_reference(
+    episode: &Episode,
+    chunk: &UmrChunk,
+    options: &OverlayOptions,
+    reference: Option<&Episode>,
+) -> Overlay {
+    let mut out = overlay(episode, chunk, options);
+    let Some(reference) = reference.filter(|r| {
+        r.frames() == episode.frames() && r.points_per_frame() == episode.points_per_frame()
+    }) else {
+        return out;
+    };
+    let path = reference.world_from_ee();
+    for w in path.windows(2) {
+        out.segment(
+            w[0] * Point3::origin(),
+            w[1] * Point3::origin(),
+            REFERENCE_COLOR,
+        );
+    }
+    if let Some(pose) = path.get(chunk.frame) {
+        out.triad(pose, 0.05, Some(REFERENCE_COLOR));
+    }
+    let t = chunk.frame.min(episode.frames().saturating_sub(1));
+    for (original, edited) in reference
+        .frame_points(t)
+        .iter()
+        .zip(episode.frame_points(t))
+    {
+        // Bit-exact: the edit copies the points it does not move.
+        #[allow(clippy::float_cmp)]
+        let moved = original != edited;
+        if moved {
+            out.ghosts.push(PointInstance {
+                position: *original,
+                color: REFERENCE_COLOR,
+            });
+        }
+    }
+    out
+}

@@ -1,7 +1,8 @@
 //! The viewer's Data-Efficient Strategy panel: analyse the open episode (objects, gripper,
 //! stages), edit each object's planar perturbation by hand or sample one from a seed, preview
 //! the edited episode live in the 3D view (points, trajectory, World Flow and Ego Trajectory
-//! of the edit; the panel keeps the source to go back to), mark the stages on the timeline,
+//! of the edit over the ghosted original: its path, pose and the points the edit moved; the
+//! panel keeps the source to go back to), mark the stages on the timeline,
 //! and (natively) export N sampled episodes with `des.json`, as `umr augment` does.
 
 use std::sync::Arc;
@@ -123,6 +124,7 @@ impl DesPanel {
             match des.edit(&des.poses(&self.planar)) {
                 Ok(edit) => match des.edited_episode(&edit) {
                     Ok(episode) => {
+                        state.reference = Some(Arc::clone(&des.source));
                         state.replace_motion(episode);
                         self.showing_edited = true;
                         if self
@@ -138,6 +140,7 @@ impl DesPanel {
                 Err(error) => self.status = Some(format!("rejected: {error}")),
             }
         } else if self.showing_edited {
+            state.reference = None;
             state.replace_motion(Episode::clone(&des.source));
             self.showing_edited = false;
         }
@@ -215,6 +218,9 @@ impl DesPanel {
         // Another episode (or new layers) since the analysis: start over.
         if self.des.is_some() && state.episode_revision != self.revision {
             self.des = None;
+            if self.showing_edited {
+                state.reference = None;
+            }
             self.showing_edited = false;
             self.status = Some("the episode changed: analyse again".into());
         }

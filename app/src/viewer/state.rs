@@ -61,6 +61,8 @@ pub struct ViewerState {
     pub residuals: Vec<PoseDistance>,
     /// Gripper events of the open episode.
     pub events: Vec<GripperEvent>,
+    /// The original an edited episode was made from (a DES preview), drawn ghosted under it.
+    pub reference: Option<Arc<Episode>>,
     /// Bumped whenever the overlay must be rebuilt.
     pub overlay_revision: u64,
     /// Bumped whenever a new episode (cloud) must be uploaded.
@@ -90,6 +92,7 @@ impl Default for ViewerState {
             chunk: None,
             residuals: Vec::new(),
             events: Vec::new(),
+            reference: None,
             overlay_revision: 0,
             episode_revision: 0,
             play_clock_s: 0.0,
@@ -140,6 +143,7 @@ impl ViewerState {
             episode.camera_extrinsics().is_some() && episode.camera_intrinsics().is_some();
         self.events = gripper_events(episode.gripper());
         self.episode = Some(Arc::new(episode));
+        self.reference = None;
         self.recent.retain(|r| r != &source);
         self.recent.insert(0, source.clone());
         self.recent.truncate(RECENT_FILES);

@@ -10,7 +10,7 @@ use super::state::ViewerState;
 use crate::render::camera::recording_clip_from_world;
 use crate::render::gpu::{CloudTooLarge, Globals, SceneRenderer, SceneTargets};
 use crate::render::offscreen::{COLOR_FORMAT, ViewFrame, background};
-use crate::render::scene::{OverlayOptions, cloud_instances, overlay};
+use crate::render::scene::{OverlayOptions, cloud_instances, overlay_with_reference};
 
 struct Targets {
     scene: SceneTargets,
@@ -129,8 +129,10 @@ impl View3d {
                 foreground_radius_m: state.foreground_radius_m,
                 grid: true,
             };
-            self.renderer
-                .set_overlay(device, &overlay(episode, chunk, &options));
+            self.renderer.set_overlay(
+                device,
+                &overlay_with_reference(episode, chunk, &options, state.reference.as_deref()),
+            );
             self.uploaded_overlay = state.overlay_revision;
         }
         let clip_from_world = view_clip_from_world(state, size);
