@@ -3,7 +3,13 @@
 //! error while keeping the open episode.
 
 // Exact float comparisons are deliberate: unmoved points are bit-identical copies.
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::float_cmp,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_truncation
+)]
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
@@ -369,8 +375,15 @@ fn des_panel_analyses_samples_previews_and_goes_back_to_the_source() {
     let chunk = harness.state().state.chunk.clone().unwrap();
     let options = umr_app::render::scene::OverlayOptions::default();
     let plain = umr_app::render::scene::overlay(&edited, &chunk, &options);
-    let ghosted =
-        umr_app::render::scene::overlay_with_reference(&edited, &chunk, &options, Some(&reference));
+    let ghosted = umr_app::render::scene::overlay_with_extras(
+        &edited,
+        &chunk,
+        &options,
+        &umr_app::render::scene::OverlayExtras {
+            reference: Some(&reference),
+            gizmo: None,
+        },
+    );
     let t = chunk.frame;
     let moved = (0..edited.points_per_frame())
         .filter(|&i| edited.frame_points(t)[i] != reference.frame_points(t)[i])
@@ -389,4 +402,79 @@ fn des_panel_analyses_samples_previews_and_goes_back_to_the_source() {
     assert!(harness.state().state.reference.is_none());
     assert_eq!(back.points(), source.points());
     assert_eq!(back.world_from_ee(), source.world_from_ee());
+}
+
+#[test]
+fn des_gizmo_drags_the_object_in_the_table_plane_and_turns_it_with_shift() {
+    use umr_app::render::camera::project_to_pixel;
+    use umr_app::viewer::view3d::{pointer_on_plane, view_clip_from_world};
+    let mut harness = harness();
+    harness.run();
+    harness.get_by_label("Analyse scene").click();
+    harness.run();
+    harness
+        .get_by_label("drag in the view moves the object")
+        .click();
+    harness.run();
+    assert!(harness.state().state.gizmo.is_some());
+    let centre = harness.state().des_panel.gizmo_centre().unwrap();
+    let normal = harness.state().des_panel.gizmo_normal().unwrap();
+    // The pointer ray meets the table plane where the point projects from.
+    let rect = harness.state().view_rect().unwrap();
+    let ppp = harness.ctx.pixels_per_point();
+    let px = [
+        (rect.width() * ppp).round() as u32,
+        (rect.height() * ppp).round() as u32,
+    ];
+    let clip = view_clip_from_world(&harness.state().state, px);
+    let (c, r) = project_to_pixel(&clip, &nalgebra::Point3::from(centre), px[0], px[1]).unwrap();
+    let back = pointer_on_plane(&harness.state().state, px, [c, r], &centre, &normal).unwrap();
+    assert!((back - centre).norm() < 1e-6, "{}", (back - centre).norm());
+    // Drag from the object's pixel 60 points to the right.
+    let start = rect.min + egui::vec2(c as f32, r as f32) / ppp;
+    let end = start + egui::vec2(60.0, 0.0);
+    let camera_before = harness.state().state.camera;
+    let press = |pos, pressed| egui::Event::PointerButton {
+        pos,
+        button: egui::PointerButton::Primary,
+        pressed,
+        modifiers: egui::Modifiers::NONE,
+    };
+    harness
+        .input_mut()
+        .events
+        .push(egui::Event::PointerMoved(start));
+    harness.input_mut().events.push(press(start, true));
+    harness.step();
+    for k in 1..=6 {
+        let pos = start + (end - start) * (k as f32 / 6.0);
+        harness
+            .input_mut()
+            .events
+            .push(egui::Event::PointerMoved(pos));
+        harness.step();
+    }
+    harness.input_mut().events.push(press(end, false));
+    harness.run();
+    let p = harness.state().des_panel.perturbations()[0];
+    let moved = (p.offset_u_m.powi(2) + p.offset_v_m.powi(2)).sqrt();
+    assert!(moved > 0.01, "{p:?}");
+    assert_eq!(p.yaw_rad, 0.0);
+    // The camera did not orbit; the preview shows the edit.
+    assert_eq!(harness.state().state.camera.yaw_rad, camera_before.yaw_rad);
+    assert!(harness.state().des_panel.showing_edited());
+    let after = harness.state().des_panel.gizmo_centre().unwrap();
+    assert!((after - centre).norm() > 0.01);
+    // A turn of a quarter about the centre (what Shift+drag does) sets the yaw, not the offset.
+    let app = harness.state_mut();
+    let gizmo = app.state.gizmo.clone().unwrap();
+    let [u, v] = gizmo.axes;
+    let (from, to) = (after + u * 0.05, after + v * 0.05);
+    app.des_panel.drag(&mut app.state, &from, &to, true);
+    let turned = app.des_panel.perturbations()[0];
+    assert!(
+        (turned.yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-9,
+        "{turned:?}"
+    );
+    assert_eq!(turned.offset_u_m, p.offset_u_m);
 }

@@ -181,11 +181,43 @@ pub fn project_to_pixel(
     ))
 }
 
+/// The world ray `(origin, unit direction)` through pixel `(column, row)`: the inverse of
+/// [`project_to_pixel`] (depth 0 to 1 of the clip space); `None` for a singular matrix.
+#[must_use]
+pub fn pixel_ray(
+    clip_from_world: &Matrix4<f64>,
+    pixel: (f64, f64),
+    width: u32,
+    height: u32,
+) -> Option<(Point3<f64>, Vector3<f64>)> {
+    let world_from_clip = clip_from_world.try_inverse()?;
+    let x = (pixel.0 + 0.5) / f64::from(width.max(1)) * 2.0 - 1.0;
+    let y = 1.0 - (pixel.1 + 0.5) / f64::from(height.max(1)) * 2.0;
+    let at = |depth: f64| {
+        let h = world_from_clip * nalgebra::Vector4::new(x, y, depth, 1.0);
+        (h.w.abs() > 1e-12).then(|| Point3::new(h.x / h.w, h.y / h.w, h.z / h.w))
+    };
+    let (near, far) = (at(0.0)?, at(1.0)?);
+    Some((near, (far - near).try_normalize(1e-12)?))
+}
+
 #[cfg(test)]
 mod tests {
     use nalgebra::{Matrix3, Matrix4, Point3, Vector3};
 
-    use super::{OrbitCamera, project_to_pixel, recording_clip_from_world};
+    use super::{OrbitCamera, pixel_ray, project_to_pixel, recording_clip_from_world};
+
+    #[test]
+    fn the_ray_through_a_projected_pixel_passes_through_the_point() {
+        let camera = OrbitCamera::framing([-0.5, -0.4, 0.7], [0.3, 0.4, 1.1]);
+        let clip = camera.clip_from_world(640, 480);
+        for p in [Point3::new(0.1, 0.2, 0.8), Point3::new(-0.3, 0.1, 1.0)] {
+            let pixel = project_to_pixel(&clip, &p, 640, 480).unwrap();
+            let (origin, direction) = pixel_ray(&clip, pixel, 640, 480).unwrap();
+            let off = (p - origin) - direction * (p - origin).dot(&direction);
+            assert!(off.norm() < 1e-6, "{}", off.norm());
+        }
+    }
 
     #[test]
     fn recording_camera_projects_like_the_pinhole_model() {

@@ -361,18 +361,57 @@ pub fn overlay(episode: &Episode, chunk: &UmrChunk, options: &OverlayOptions) ->
 /// Grey of the ghosted original under an edited episode.
 pub const REFERENCE_COLOR: [u8; 4] = [150, 150, 150, 255];
 
-/// [`overlay`], plus the ghosted original when `episode` is an edit of `reference` (same
-/// frames and points): the reference's end-effector path, its pose at the chunk's frame, and
-/// its points of that frame that the edit moved.
+/// Yellow of the object gizmo's ring.
+pub const GIZMO_COLOR: [u8; 4] = [250, 210, 40, 255];
+
+/// The handle of the object being edited: a ring about the table normal and the two in-plane
+/// axes of its translation, at its edited centroid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gizmo {
+    /// Centre (world, m).
+    pub centre: Vector3<f64>,
+    /// The table normal (the yaw axis).
+    pub normal: Vector3<f64>,
+    /// The in-plane axes u and v of the translation.
+    pub axes: [Vector3<f64>; 2],
+    /// Ring radius (m).
+    pub radius_m: f64,
+}
+
+/// What the viewer adds to the overlay beyond the chunk.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OverlayExtras<'a> {
+    /// The original an edited episode was made from.
+    pub reference: Option<&'a Episode>,
+    /// The gizmo of the object being edited.
+    pub gizmo: Option<&'a Gizmo>,
+}
+
+/// [`overlay`], plus the gizmo, and the ghosted original when `episode` is an edit of the
+/// reference (same frames and points): the reference's end-effector path, its pose at the
+/// chunk's frame, and its points of that frame that the edit moved.
 #[must_use]
-pub fn overlay_with_reference(
+pub fn overlay_with_extras(
     episode: &Episode,
     chunk: &UmrChunk,
     options: &OverlayOptions,
-    reference: Option<&Episode>,
+    extras: &OverlayExtras,
 ) -> Overlay {
     let mut out = overlay(episode, chunk, options);
-    let Some(reference) = reference.filter(|r| {
+    if let Some(gizmo) = extras.gizmo {
+        let c = Point3::from(gizmo.centre);
+        let [u, v] = gizmo.axes;
+        out.segment(c, c + u * gizmo.radius_m, [230, 60, 60, 255]);
+        out.segment(c, c + v * gizmo.radius_m, [60, 200, 60, 255]);
+        let at = |k: usize| {
+            let a = std::f64::consts::TAU * k as f64 / 48.0;
+            c + (u * a.cos() + v * a.sin()) * gizmo.radius_m
+        };
+        for k in 0..48 {
+            out.segment(at(k), at(k + 1), GIZMO_COLOR);
+        }
+    }
+    let Some(reference) = extras.reference.filter(|r| {
         r.frames() == episode.frames() && r.points_per_frame() == episode.points_per_frame()
     }) else {
         return out;

@@ -15,7 +15,9 @@ use super::des_panel::{DesPanel, stage_color};
 use super::inbox::FileInbox;
 use super::segment_job::{JobState, SegmentJob};
 use super::state::ViewerState;
-use super::view3d::{View3d, handle_camera_input, handle_camera_keys, pick_point, pick_triad};
+use super::view3d::{
+    View3d, handle_camera_input, handle_camera_keys, pick_point, pick_triad, pointer_on_plane,
+};
 use crate::render::camera::OrbitCamera;
 use crate::render::offscreen::ViewFrame;
 use crate::render::scene::ColorMode;
@@ -673,18 +675,64 @@ impl ViewerApp {
         });
     }
 
+    /// The DES gizmo's use of the 3D view's input: a click selects the object under the
+    /// pointer, a primary drag moves it in the table plane (Shift: turns it). Whether the
+    /// input was taken (then the camera does not move).
+    fn gizmo_input(
+        &mut self,
+        response: &egui::Response,
+        rect: egui::Rect,
+        px: [u32; 2],
+        ppp: f32,
+    ) -> bool {
+        if !self.des_panel.gizmo_active() {
+            return false;
+        }
+        let to_px = |p: egui::Pos2| {
+            let local = (p - rect.min) * ppp;
+            [f64::from(local.x), f64::from(local.y)]
+        };
+        if response.clicked()
+            && let Some(pointer) = response.interact_pointer_pos()
+            && let Some((i, _)) = pick_point(&self.state, px, to_px(pointer), 8.0)
+        {
+            self.des_panel.pick(&mut self.state, i);
+            return true;
+        }
+        if !response.dragged_by(egui::PointerButton::Primary) {
+            return false;
+        }
+        let (Some(pointer), Some(centre), Some(normal)) = (
+            response.interact_pointer_pos(),
+            self.des_panel.gizmo_centre(),
+            self.des_panel.gizmo_normal(),
+        ) else {
+            return true;
+        };
+        let before = pointer - response.drag_delta();
+        let on_plane =
+            |p: egui::Pos2| pointer_on_plane(&self.state, px, to_px(p), &centre, &normal);
+        if let (Some(from), Some(to)) = (on_plane(before), on_plane(pointer)) {
+            let rotate = response.ctx.input(|i| i.modifiers.shift);
+            self.des_panel.drag(&mut self.state, &from, &to, rotate);
+        }
+        true
+    }
+
     // Sizes are non-negative egui lengths, rounded before the casts.
     #[allow(clippy::cast_sign_loss)]
     fn view_ui(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
         let size = ui.available_size();
         let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
         self.view_rect = Some(rect);
-        handle_camera_input(&response, &mut self.state);
         let ppp = ui.ctx().pixels_per_point();
         let px = [
             (rect.width() * ppp).round() as u32,
             (rect.height() * ppp).round() as u32,
         ];
+        if !self.gizmo_input(&response, rect, px, ppp) {
+            handle_camera_input(&response, &mut self.state);
+        }
         if let Some(pointer) = response.hover_pos() {
             let local = (pointer - rect.min) * ppp;
             let pointer = [f64::from(local.x), f64::from(local.y)];

@@ -7,11 +7,13 @@
 
 use std::sync::Arc;
 
+use nalgebra::{Point3, Vector3};
 use umr_core::des::edit::stage_kind_name;
 use umr_core::des::{Des, DesConfig, PlanarPerturbation, Stage, StageKind};
 use umr_core::episode::Episode;
 
 use super::state::ViewerState;
+use crate::render::scene::Gizmo;
 
 /// The panel's state.
 pub struct DesPanel {
@@ -23,6 +25,7 @@ pub struct DesPanel {
     seed: u64,
     show_edited: bool,
     showing_edited: bool,
+    drag_edit: bool,
     status: Option<String>,
     #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     export_count: usize,
@@ -40,6 +43,7 @@ impl Default for DesPanel {
             seed: 0,
             show_edited: true,
             showing_edited: false,
+            drag_edit: false,
             status: None,
             export_count: 10,
             #[cfg(not(target_arch = "wasm32"))]
@@ -76,6 +80,96 @@ impl DesPanel {
     #[must_use]
     pub fn perturbations(&self) -> &[PlanarPerturbation] {
         &self.planar
+    }
+
+    /// Whether a drag in the 3D view edits the selected object (instead of moving the camera).
+    #[must_use]
+    pub fn gizmo_active(&self) -> bool {
+        self.drag_edit && self.des.is_some() && self.selected < self.planar.len()
+    }
+
+    /// The selected object's centroid where the perturbation puts it.
+    #[must_use]
+    pub fn gizmo_centre(&self) -> Option<Vector3<f64>> {
+        let des = self.des.as_ref()?;
+        let object = des.scene.objects.get(self.selected)?;
+        let p = self.planar.get(self.selected)?;
+        let c = object.world_from_obj.translation.vector;
+        Some((p.to_pose(&c, &des.scene.table) * Point3::from(c)).coords)
+    }
+
+    /// The table normal, the plane the gizmo moves in.
+    #[must_use]
+    pub fn gizmo_normal(&self) -> Option<Vector3<f64>> {
+        self.des.as_ref().map(|d| d.scene.table.normal)
+    }
+
+    fn refresh_gizmo(&self, state: &mut ViewerState) {
+        state.gizmo = if self.gizmo_active() {
+            self.des
+                .as_ref()
+                .zip(self.gizmo_centre())
+                .map(|(des, centre)| {
+                    let (lo, hi) = des.scene.objects[self.selected].obj_box;
+                    let half = (0..3)
+                        .map(|a| f64::from(hi[a] - lo[a]) * 0.5)
+                        .fold(0.0, f64::max);
+                    Gizmo {
+                        centre,
+                        normal: des.scene.table.normal,
+                        axes: des.scene.table.axes,
+                        radius_m: half + 0.03,
+                    }
+                })
+        } else {
+            None
+        };
+        state.overlay_revision += 1;
+    }
+
+    /// Select the object that point `point` of the current frame belongs to, if any.
+    pub fn pick(&mut self, state: &mut ViewerState, point: usize) -> bool {
+        let Some(des) = &self.des else { return false };
+        let n = des.source.points_per_frame();
+        match des.scene.classes.get(state.frame * n + point) {
+            Some(umr_core::des::PointClass::Object(j)) => {
+                self.selected = *j;
+                self.refresh_gizmo(state);
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Drag the selected object from `from` to `to` (points on the plane through its edited
+    /// centroid): translate it in the table plane, or turn it about the normal (`rotate`).
+    pub fn drag(
+        &mut self,
+        state: &mut ViewerState,
+        from: &Vector3<f64>,
+        to: &Vector3<f64>,
+        rotate: bool,
+    ) {
+        let (Some(des), Some(centre)) = (&self.des, self.gizmo_centre()) else {
+            return;
+        };
+        let [u, v] = des.scene.table.axes;
+        let Some(p) = self.planar.get_mut(self.selected) else {
+            return;
+        };
+        if rotate {
+            let angle = |w: &Vector3<f64>| (w - centre).dot(&v).atan2((w - centre).dot(&u));
+            let turn = angle(to) - angle(from);
+            let turn = (turn + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            p.yaw_rad = (p.yaw_rad + turn).clamp(-std::f64::consts::PI, std::f64::consts::PI);
+        } else {
+            let d = to - from;
+            p.offset_u_m += d.dot(&u);
+            p.offset_v_m += d.dot(&v);
+        }
+        self.update_preview(state);
+        self.refresh_gizmo(state);
     }
 
     /// Analyse the open episode.
@@ -170,6 +264,7 @@ impl DesPanel {
                 .clicked()
             {
                 self.selected = object.id;
+                changed = true;
             }
         }
         if let Some(p) = self.planar.get_mut(self.selected) {
@@ -221,6 +316,7 @@ impl DesPanel {
             if self.showing_edited {
                 state.reference = None;
             }
+            state.gizmo = None;
             self.showing_edited = false;
             self.status = Some("the episode changed: analyse again".into());
         }
@@ -264,11 +360,19 @@ impl DesPanel {
                 }
             });
             changed |= ui.checkbox(&mut self.show_edited, "show edited").changed();
+            if ui
+                .checkbox(&mut self.drag_edit, "drag in the view moves the object")
+                .on_hover_text("click a point of an object to select it; Shift+drag turns it")
+                .changed()
+            {
+                self.refresh_gizmo(state);
+            }
             #[cfg(not(target_arch = "wasm32"))]
             self.export_ui(state, ui);
         }
         if changed {
             self.update_preview(state);
+            self.refresh_gizmo(state);
         }
         #[cfg(not(target_arch = "wasm32"))]
         if let Some(receiver) = &self.export {

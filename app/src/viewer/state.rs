@@ -63,6 +63,8 @@ pub struct ViewerState {
     pub events: Vec<GripperEvent>,
     /// The original an edited episode was made from (a DES preview), drawn ghosted under it.
     pub reference: Option<Arc<Episode>>,
+    /// The gizmo of the object being edited (DES).
+    pub gizmo: Option<crate::render::scene::Gizmo>,
     /// Bumped whenever the overlay must be rebuilt.
     pub overlay_revision: u64,
     /// Bumped whenever a new episode (cloud) must be uploaded.
@@ -93,6 +95,7 @@ impl Default for ViewerState {
             residuals: Vec::new(),
             events: Vec::new(),
             reference: None,
+            gizmo: None,
             overlay_revision: 0,
             episode_revision: 0,
             play_clock_s: 0.0,
@@ -144,6 +147,7 @@ impl ViewerState {
         self.events = gripper_events(episode.gripper());
         self.episode = Some(Arc::new(episode));
         self.reference = None;
+        self.gizmo = None;
         self.recent.retain(|r| r != &source);
         self.recent.insert(0, source.clone());
         self.recent.truncate(RECENT_FILES);

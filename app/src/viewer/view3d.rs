@@ -10,7 +10,7 @@ use super::state::ViewerState;
 use crate::render::camera::recording_clip_from_world;
 use crate::render::gpu::{CloudTooLarge, Globals, SceneRenderer, SceneTargets};
 use crate::render::offscreen::{COLOR_FORMAT, ViewFrame, background};
-use crate::render::scene::{OverlayOptions, cloud_instances, overlay_with_reference};
+use crate::render::scene::{OverlayExtras, OverlayOptions, cloud_instances, overlay_with_extras};
 
 struct Targets {
     scene: SceneTargets,
@@ -131,7 +131,15 @@ impl View3d {
             };
             self.renderer.set_overlay(
                 device,
-                &overlay_with_reference(episode, chunk, &options, state.reference.as_deref()),
+                &overlay_with_extras(
+                    episode,
+                    chunk,
+                    &options,
+                    &OverlayExtras {
+                        reference: state.reference.as_deref(),
+                        gizmo: state.gizmo.as_ref(),
+                    },
+                ),
             );
             self.uploaded_overlay = state.overlay_revision;
         }
@@ -200,6 +208,27 @@ pub fn pick_point(
         }
     }
     best.map(|(_, i)| (i, episode.frame_points(state.frame)[i]))
+}
+
+/// Where the ray through `pointer_px` meets the plane through `point` with normal `normal`;
+/// `None` when it runs parallel to it or the plane is behind the camera.
+#[must_use]
+pub fn pointer_on_plane(
+    state: &ViewerState,
+    size: [u32; 2],
+    pointer_px: [f64; 2],
+    point: &Vector3<f64>,
+    normal: &Vector3<f64>,
+) -> Option<Vector3<f64>> {
+    let clip = view_clip_from_world(state, size);
+    let (origin, direction) =
+        crate::render::camera::pixel_ray(&clip, (pointer_px[0], pointer_px[1]), size[0], size[1])?;
+    let denominator = normal.dot(&direction);
+    if denominator.abs() < 1e-9 {
+        return None;
+    }
+    let s = normal.dot(&(point - origin.coords)) / denominator;
+    (s > 0.0).then(|| origin.coords + direction * s)
 }
 
 /// The triad nearest to `pointer_px` (within `radius_px`): `k = 0` is the current pose `C`,
