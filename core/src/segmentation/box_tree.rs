@@ -18,8 +18,9 @@
 
 use super::nearest::bounding_box;
 
-/// Most points in a leaf.
-pub const LEAF_SIZE: usize = 32;
+/// Most points in a leaf (64: the fastest of 16, 32, 64, 96 and 128 on the shared episode; a
+/// leaf is scanned eight points at a time).
+pub const LEAF_SIZE: usize = 64;
 
 #[derive(Debug, Clone, Copy)]
 struct Node {

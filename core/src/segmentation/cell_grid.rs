@@ -165,8 +165,9 @@ impl CellGrid {
             if !(u >= 0.0 && u < self.dims[a] as f32) {
                 return Err(f32::INFINITY);
             }
+            // u ≥ 0 here, so truncation is the floor (and needs no libm call).
             #[allow(clippy::cast_possible_truncation)]
-            let ca = (u.floor() as i64).min(self.dims[a] - 1);
+            let ca = (u as i64).min(self.dims[a] - 1);
             c[a] = ca;
         }
         let index = |c: [i64; 3]| -> usize {
