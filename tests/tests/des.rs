@@ -280,3 +280,69 @@ fn an_episode_without_foreground_or_labels_is_a_clear_error() {
         .unwrap();
     assert!(error.to_string().contains("umr segment"), "{error}");
 }
+
+/// The episode with the teacher's foreground layer added (no labels).
+fn segmented(episode: Episode) -> Episode {
+    let shared = Arc::new(episode);
+    let segmentation = umr_core::segmentation::segment(
+        Arc::clone(&shared),
+        &umr_core::segmentation::TeacherConfig::default(),
+        &mut |_, _| true,
+    )
+    .unwrap();
+    let mut episode = Episode::clone(&shared);
+    segmentation.apply_to(&mut episode).unwrap();
+    episode
+}
+
+#[test]
+fn objects_from_the_teacher_foreground_without_labels() {
+    // The shared episode: one object, the cube, where the simulator put it.
+    let dir = std::env::var("UMR_SHARED_DIR").map_or_else(
+        |_| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
+        std::path::PathBuf::from,
+    );
+    let file = dir.join("data/robosuite_lift/lift_s0_e00.npz");
+    let source = segmented(read_npz_file(&file).unwrap());
+    let truth = read_npz_arrays(
+        &std::fs::read(dir.join("data/robosuite_lift/lift_s0_e00.truth.npz")).unwrap(),
+    )
+    .unwrap();
+    let (_, obj_pose) = truth.into_iter().find(|(k, _)| k == "obj_pose").unwrap();
+    let des = Des::new(Arc::new(source.clone()), DesConfig::default()).unwrap();
+    assert_eq!(
+        des.scene.objects.len(),
+        1,
+        "{:?}",
+        des.scene
+            .objects
+            .iter()
+            .map(|o| o.world_from_obj.translation.vector)
+            .collect::<Vec<_>>()
+    );
+    let r = des.scene.reference_frame;
+    let cube = Vector3::new(
+        obj_pose.data.get_f64(r * 16 + 3).unwrap(),
+        obj_pose.data.get_f64(r * 16 + 7).unwrap(),
+        obj_pose.data.get_f64(r * 16 + 11).unwrap(),
+    );
+    let found = des.scene.objects[0].world_from_obj.translation.vector;
+    // The centroid of the visible faces lies within the 5 cm cube.
+    assert!((found - cube).norm() < 0.025, "{found:?} vs {cube:?}");
+    assert!(des.scene.objects[0].movable);
+    check_invariants(&source, 0..1);
+    // The synthetic scene: the picked cube is found, grasped and perturbed; the untouched one
+    // is an object too (an obstacle at least).
+    let scene = scenes::pick_and_place(120, [0.1, 0.0], [0.25, 0.15], [-0.15, 0.2], 6);
+    let source = segmented(scene.episode);
+    let des = Des::new(Arc::new(source.clone()), DesConfig::default()).unwrap();
+    assert_eq!(des.scene.objects.len(), 2);
+    let grasped = des.scene.carries[0].object.unwrap();
+    assert!(des.scene.objects[grasped].movable);
+    let c = des.scene.objects[grasped].world_from_obj.translation.vector;
+    assert!(
+        (c.xy() - nalgebra::Vector2::new(0.1, 0.0)).norm() < 0.02,
+        "{c:?}"
+    );
+    check_invariants(&source, 0..1);
+}

@@ -16,6 +16,10 @@ pub struct DesConfig {
     pub foreground_threshold: f32,
     /// Euclidean clustering joins points closer than this many sampling spacings.
     pub cluster_spacings: f32,
+    /// Lower bound of the clustering distance (1.5 cm): the median spacing is the dense
+    /// table's, and an object's faces seen at a grazing angle are sampled more sparsely.
+    /// Objects closer together than this are one instance.
+    pub min_cluster_m: f32,
     /// Clusters with fewer points are noise, not objects (8: a 5 cm cube keeps about 20
     /// points in a 2048-point cloud of a table scene).
     pub min_object_points: usize,
@@ -29,6 +33,9 @@ pub struct DesConfig {
     pub gripper_match_m: f32,
     /// Points at least this high above the table can be objects (1 cm, above depth noise).
     pub min_height_m: f64,
+    /// A static object rests on the table (its lowest point at most this far above
+    /// [`Self::min_height_m`]) or on another object (within this of its points): 2 cm.
+    pub support_gap_m: f64,
     /// An interaction (skill) segment is where the end-effector is within this distance of
     /// the object it grasps, or of its own pose at the release (5 cm).
     pub skill_radius_m: f64,
@@ -61,11 +68,13 @@ impl Default for DesConfig {
             max_attempts: 100,
             foreground_threshold: 0.5,
             cluster_spacings: 2.5,
+            min_cluster_m: 0.015,
             min_object_points: 8,
             match_spacings: 2.0,
             min_match_m: 0.01,
             gripper_match_m: 0.025,
             min_height_m: 0.01,
+            support_gap_m: 0.02,
             skill_radius_m: 0.05,
             grasp_reach_m: 0.10,
             attached_fraction: 0.8,

@@ -253,12 +253,18 @@ impl Des {
                 .scene
                 .objects
                 .iter()
-                .map(|_| {
-                    PlanarPerturbation::sample(
+                .map(|o| {
+                    // Draw for every object, so that an obstacle does not shift the others'.
+                    let p = PlanarPerturbation::sample(
                         &mut rng,
                         self.config.translate_m,
                         self.config.yaw_rad,
-                    )
+                    );
+                    if o.movable {
+                        p
+                    } else {
+                        PlanarPerturbation::default()
+                    }
                 })
                 .collect();
             let perturbations = self.poses(&planar);

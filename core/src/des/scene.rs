@@ -50,6 +50,9 @@ pub struct SceneObject {
     pub id: usize,
     /// The label it came from, when the file has labels.
     pub label: Option<i64>,
+    /// Whether sampling perturbs it: a labelled instance, or a cluster the foreground covers
+    /// for at least a quarter; the others are obstacles that stay put.
+    pub movable: bool,
     /// `H_obj` in the reference frame: the centroid, identity rotation.
     pub world_from_obj: Pose,
     /// Its points in its own frame.
@@ -213,9 +216,11 @@ impl Scene {
         let reference = episode.frame_points(reference_frame);
         let is_foreground_ref = &is_foreground[reference_frame * n..(reference_frame + 1) * n];
         // Candidate groups in the reference frame: foreground above the table.
+        // With labels, the labelled instances; else every point above the table, so that an
+        // object keeps the points the teacher scored low and one never touched is an obstacle.
         let above: Vec<usize> = (0..n)
             .filter(|&i| {
-                is_foreground_ref[i]
+                (labels.is_none() || is_foreground_ref[i])
                     && table.height_m(&to_vector(reference[i])) >= config.min_height_m
             })
             .collect();
@@ -230,10 +235,13 @@ impl Scene {
             by_label.into_iter().map(|(l, m)| (Some(l), m)).collect()
         } else {
             let points: Vec<[f32; 3]> = above.iter().map(|&i| reference[i]).collect();
-            euclidean_clusters(&points, config.cluster_spacings * spacing_m)
-                .into_iter()
-                .map(|members| (None, members.into_iter().map(|k| above[k]).collect()))
-                .collect()
+            euclidean_clusters(
+                &points,
+                (config.cluster_spacings * spacing_m).max(config.min_cluster_m),
+            )
+            .into_iter()
+            .map(|members| (None, members.into_iter().map(|k| above[k]).collect()))
+            .collect()
         };
         let groups: Vec<_> = groups
             .into_iter()
@@ -241,30 +249,14 @@ impl Scene {
             .collect();
         let world_from_ee = episode.world_from_ee();
         let match_m = (config.match_spacings * spacing_m).max(config.min_match_m);
-        let attached = attachment(
-            episode,
-            &is_foreground,
-            reference_frame,
-            &groups,
-            match_m,
-            config,
-        );
+        let attached = attachment(episode, &table, reference_frame, &groups, match_m, config);
         let mut objects = Vec::new();
         let mut gripper_ee: Vec<[f32; 3]> = Vec::new();
         let mut gripper_labels: Vec<i64> = Vec::new();
         let ee_from_world = world_from_ee[reference_frame].inverse();
+        let mut candidates = Vec::new();
         for ((label, members), motion) in groups.iter().zip(attached) {
             if motion == Motion::Other {
-                continue;
-            }
-            #[allow(clippy::cast_precision_loss)]
-            let centre = members
-                .iter()
-                .map(|&i| to_vector(reference[i]))
-                .sum::<Vector3<f64>>()
-                / members.len() as f64;
-            // Objects stand on the table; static things beside it (a robot's base) are not.
-            if motion == Motion::Static && !table.covers(&centre) {
                 continue;
             }
             if motion == Motion::Attached {
@@ -282,6 +274,34 @@ impl Scene {
                 .map(|&i| to_vector(reference[i]))
                 .sum::<Vector3<f64>>()
                 / members.len() as f64;
+            // Objects stand on the table; static things beside it (a robot's base) are not.
+            if !table.covers(&centroid) {
+                continue;
+            }
+            let lowest = members
+                .iter()
+                .map(|&i| table.height_m(&to_vector(reference[i])))
+                .fold(f64::INFINITY, f64::min);
+            // Perturbed only if the teacher (or a label) marks it as taking part.
+            let foreground = members.iter().filter(|&&i| is_foreground_ref[i]).count();
+            let movable = labels.is_some() || foreground * 4 >= members.len();
+            candidates.push((lowest, *label, members, centroid, movable));
+        }
+        // A static object is supported: by the table, or by an object already accepted (the
+        // lowest first). What floats (a cluster of the gripper that did not follow it clearly
+        // enough) is not an object.
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (lowest, label, members, centroid, movable) in candidates {
+            let supported = lowest <= config.min_height_m + config.support_gap_m
+                || members.iter().any(|&i| {
+                    let p = to_vector(reference[i]);
+                    objects.iter().any(|o: &SceneObject| {
+                        distance_to_object(o, &o.world_from_obj, &p) <= config.support_gap_m
+                    })
+                });
+            if !supported {
+                continue;
+            }
             let world_from_obj =
                 Pose::from_parts(Translation3::from(centroid), UnitQuaternion::identity());
             let obj_from_world = world_from_obj.inverse();
@@ -291,7 +311,8 @@ impl Scene {
                 .collect();
             objects.push(SceneObject {
                 id: objects.len(),
-                label: *label,
+                label,
+                movable,
                 world_from_obj,
                 obj_box: bounding_box(&obj_points),
                 obj_points,
@@ -385,7 +406,7 @@ enum Motion {
 /// How each group moves (see the module docs).
 fn attachment(
     episode: &Episode,
-    is_foreground: &[bool],
+    table: &TablePlane,
     reference_frame: usize,
     groups: &[(Option<i64>, Vec<usize>)],
     match_m: f32,
@@ -420,14 +441,13 @@ fn attachment(
     let mut follows = vec![0usize; groups.len()];
     let mut stays = vec![0usize; groups.len()];
     for &t in &test {
-        // Against the foreground only: a dense table would match anything moved onto it.
-        let n = episode.points_per_frame();
+        // Against what stands above the table only: the table would match anything moved
+        // onto it.
         let frame: Vec<[f32; 3]> = episode
             .frame_points(t)
             .iter()
-            .zip(&is_foreground[t * n..(t + 1) * n])
-            .filter(|&(_, &f)| f)
-            .map(|(p, _)| *p)
+            .filter(|p| table.height_m(&to_vector(**p)) >= config.min_height_m)
+            .copied()
             .collect();
         let Ok(tree) = ImmutableKdTree::<f32, 3>::new_from_slice(&frame) else {
             continue;
