@@ -77,6 +77,9 @@ struct AugmentArgs {
     /// Output folder (gets <stem>_des_<i>.npz and des.json).
     #[arg(long)]
     out: PathBuf,
+    /// Zip compression of the episodes (stored: faster to write, larger files).
+    #[arg(long, value_enum, default_value = "deflate")]
+    compression: CompressionArg,
     /// Replace existing outputs (never the source).
     #[arg(long)]
     force: bool,
@@ -365,6 +368,7 @@ fn augment(args: AugmentArgs) -> Result<String> {
         translate_m,
         yaw_rad,
         out,
+        compression,
         force,
     } = args;
     if !(translate_m >= 0.0 && translate_m.is_finite()) {
@@ -382,6 +386,10 @@ fn augment(args: AugmentArgs) -> Result<String> {
             ..umr_core::des::DesConfig::default()
         },
         out,
+        compression: match compression {
+            CompressionArg::Stored => Compression::Stored,
+            CompressionArg::Deflate => Compression::Deflated,
+        },
         force,
     };
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));

@@ -29,6 +29,8 @@ pub struct AugmentOptions {
     pub config: DesConfig,
     /// Output folder.
     pub out: PathBuf,
+    /// Zip compression of the episodes.
+    pub compression: Compression,
     /// Replace existing outputs.
     pub force: bool,
 }
@@ -125,7 +127,7 @@ pub fn run(
                 let edited = des
                     .episode(&augmentation)
                     .map_err(|e| des_error(input, &e))?;
-                write_npz_file(&options.out.join(name), &edited, Compression::Deflated)?;
+                write_npz_file(&options.out.join(name), &edited, options.compression)?;
                 write_s += write_started.elapsed().as_secs_f64();
                 json.episodes.push(des.report(&augmentation, name));
                 written += 1;

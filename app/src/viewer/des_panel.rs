@@ -417,6 +417,7 @@ impl DesPanel {
                     seed: self.seed,
                     config: DesConfig::default(),
                     out: folder.clone(),
+                    compression: umr_core::episode::Compression::Deflated,
                     force: true,
                 };
                 let (sender, receiver) = std::sync::mpsc::channel();
