@@ -589,3 +589,38 @@ fn augment_interrupted_by_ctrl_c_leaves_only_complete_files() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn augment_runs_the_teacher_when_the_file_has_no_foreground_or_labels() {
+    let dir = temp_dir("augment_teacher");
+    // The sample without its labels layer, at 2048 points per frame to keep the teacher quick.
+    let sample = read(&sample());
+    let indices: Vec<usize> = (0..sample.points_per_frame()).step_by(2).collect();
+    let mut parts = sample.select_points(&indices).unwrap().into_parts();
+    parts.layers.clear();
+    let bare = umr_core::episode::Episode::new(parts).unwrap();
+    let source = dir.join("bare.npz");
+    umr_core::episode::write_npz_file(&source, &bare, umr_core::episode::Compression::Stored)
+        .unwrap();
+    let out = dir.join("des");
+    let output = umr(&[
+        "augment",
+        source.to_str().unwrap(),
+        "--count",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--compression",
+        "stored",
+    ]);
+    assert!(output.status.success(), "{output:?}");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(stdout.contains("ran the segmentation teacher"), "{stdout}");
+    assert!(stdout.contains("1 object(s)"), "{stdout}");
+    let edited = read(&out.join("bare_des_0.npz"));
+    assert!(edited.layer("foreground").is_some());
+    assert_ne!(edited.points(), bare.points());
+    // The source is left as it was: no layer added to it.
+    assert!(read(&source).layer("foreground").is_none());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
