@@ -36,15 +36,10 @@ fn synthetic(seed: u64) -> Episode {
 }
 
 fn shared_episodes() -> Vec<Episode> {
-    let shared = std::env::var("UMR_SHARED_DIR").map_or_else(
-        |_| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
-        std::path::PathBuf::from,
-    );
-    let dir = shared.join("data/robosuite_lift");
     let mut out = Vec::new();
     for e in 0..3 {
-        let file = dir.join(format!("lift_s0_e{e:02}.npz"));
-        let truth = dir.join(format!("lift_s0_e{e:02}.truth.npz"));
+        let file = umr_tests::shared_episode_path(e);
+        let truth = file.with_extension("truth.npz");
         let episode = read_npz_file(&file).unwrap();
         let bytes = std::fs::read(&truth).unwrap();
         let (_, labels) = read_npz_arrays(&bytes)
@@ -298,16 +293,9 @@ fn segmented(episode: Episode) -> Episode {
 #[test]
 fn objects_from_the_teacher_foreground_without_labels() {
     // The shared episode: one object, the cube, where the simulator put it.
-    let dir = std::env::var("UMR_SHARED_DIR").map_or_else(
-        |_| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
-        std::path::PathBuf::from,
-    );
-    let file = dir.join("data/robosuite_lift/lift_s0_e00.npz");
+    let file = umr_tests::shared_episode_path(0);
     let source = segmented(read_npz_file(&file).unwrap());
-    let truth = read_npz_arrays(
-        &std::fs::read(dir.join("data/robosuite_lift/lift_s0_e00.truth.npz")).unwrap(),
-    )
-    .unwrap();
+    let truth = read_npz_arrays(&std::fs::read(file.with_extension("truth.npz")).unwrap()).unwrap();
     let (_, obj_pose) = truth.into_iter().find(|(k, _)| k == "obj_pose").unwrap();
     let des = Des::new(Arc::new(source.clone()), DesConfig::default()).unwrap();
     assert_eq!(
