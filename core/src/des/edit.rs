@@ -21,7 +21,7 @@ use std::collections::BTreeMap;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use super::config::DesConfig;
-use super::scene::{PointClass, Scene};
+use super::scene::{Footprint, PointClass, Scene};
 use super::stages::{Stage, StageKind};
 use crate::geometry::Pose;
 use crate::geometry::se3::{rotation_distance_rad, translation_distance_m};
@@ -182,31 +182,6 @@ fn object_corrections(
         .collect()
 }
 
-/// Box `[lo, hi]` in table coordinates and the top height of object j's points at `pose`.
-fn footprint(scene: &Scene, j: usize, pose: &Pose) -> ([f64; 2], [f64; 2], f64, usize) {
-    let (mut lo, mut hi, mut top, mut outside) = (
-        [f64::INFINITY; 2],
-        [f64::NEG_INFINITY; 2],
-        f64::NEG_INFINITY,
-        0,
-    );
-    for q in &scene.objects[j].obj_points {
-        let w = pose * Point3::new(f64::from(q[0]), f64::from(q[1]), f64::from(q[2]));
-        let c = scene.table.plane_coordinates(&w.coords);
-        for a in 0..2 {
-            lo[a] = lo[a].min(c[a]);
-            hi[a] = hi[a].max(c[a]);
-        }
-        top = top.max(scene.table.height_m(&w.coords));
-        outside += usize::from(!scene.table.covers(&w.coords));
-    }
-    (lo, hi, top, outside)
-}
-
-fn overlap(a: &([f64; 2], [f64; 2]), b: &([f64; 2], [f64; 2]), gap: f64) -> bool {
-    (0..2).all(|k| a.0[k] - gap < b.1[k] && b.0[k] - gap < a.1[k])
-}
-
 /// Edit the source trajectory `world_from_ee` with one perturbation per object; the checks
 /// decide whether the result is acceptable.
 ///
@@ -252,19 +227,16 @@ pub fn edit(
                 if held || neighbours.contains(&j) {
                     continue;
                 }
-                let source = footprint(scene, j, &object.source_poses[t]);
+                let source = Footprint::of(object, &object.source_poses[t], &scene.table);
                 let moved_pose = objects_before[j][t] * object.source_poses[t];
-                let moved = footprint(scene, j, &moved_pose);
-                let inside = |f: &([f64; 2], [f64; 2], f64, usize), p: &Vector3<f64>| {
-                    let uv = scene.table.plane_coordinates(p);
-                    (0..2).all(|a| {
-                        uv[a] > f.0[a] - config.clearance_m && uv[a] < f.1[a] + config.clearance_m
-                    })
+                let moved = Footprint::of(object, &moved_pose, &scene.table);
+                let inside = |f: &Footprint, p: &Vector3<f64>| {
+                    f.covers(&scene.table.plane_coordinates(p), config.clearance_m)
                 };
                 let source_clear =
-                    !inside(&source, &p_src) || h_src >= source.2 + config.clearance_m;
+                    !inside(&source, &p_src) || h_src >= source.top_m + config.clearance_m;
                 if source_clear && inside(&moved, &p_new) {
-                    need = need.max(moved.2 + config.clearance_m);
+                    need = need.max(moved.top_m + config.clearance_m);
                 }
             }
             deficit[t] = (need - h_new).max(0.0);
@@ -302,22 +274,22 @@ pub fn edit(
             .iter()
             .map(|o| {
                 (
-                    footprint(scene, o.id, &o.source_poses[t]),
-                    footprint(scene, o.id, &(objects[o.id][t] * o.source_poses[t])),
+                    Footprint::of(o, &o.source_poses[t], &scene.table),
+                    Footprint::of(o, &(objects[o.id][t] * o.source_poses[t]), &scene.table),
                 )
             })
             .collect();
         for (source, moved) in &prints {
-            if moved.3 > source.3 {
+            if moved.outside > source.outside {
                 return Err(Rejection::OffTable);
             }
         }
         for a in 0..prints.len() {
             for b in a + 1..prints.len() {
-                let (sa, ma) = (&prints[a].0, &prints[a].1);
-                let (sb, mb) = (&prints[b].0, &prints[b].1);
-                let was = overlap(&(sa.0, sa.1), &(sb.0, sb.1), config.object_gap_m);
-                if !was && overlap(&(ma.0, ma.1), &(mb.0, mb.1), config.object_gap_m) {
+                let (sa, ma) = &prints[a];
+                let (sb, mb) = &prints[b];
+                let was = sa.overlaps(sb, config.object_gap_m);
+                if !was && ma.overlaps(mb, config.object_gap_m) {
                     return Err(Rejection::Collision);
                 }
             }

@@ -12,11 +12,10 @@
 //! lower), or to the table (`None`), which is never moved. Ranges are half-open and tile
 //! `[0, T)`.
 
-use nalgebra::Point3;
 use serde::Serialize;
 
 use super::config::DesConfig;
-use super::scene::{Scene, distance_to_object};
+use super::scene::{Footprint, Scene, distance_to_object};
 use crate::geometry::Pose;
 
 /// What a stage is.
@@ -65,19 +64,8 @@ fn support(scene: &Scene, held: usize, t: usize) -> Option<usize> {
         .iter()
         .filter(|o| o.id != held)
         .find(|o| {
-            let pose = &o.source_poses[t];
-            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-            let mut low = f64::INFINITY;
-            for q in &o.obj_points {
-                let w = pose * Point3::new(f64::from(q[0]), f64::from(q[1]), f64::from(q[2]));
-                let c = scene.table.plane_coordinates(&w.coords);
-                for a in 0..2 {
-                    lo[a] = lo[a].min(c[a]);
-                    hi[a] = hi[a].max(c[a]);
-                }
-                low = low.min(scene.table.height_m(&w.coords));
-            }
-            (0..2).all(|a| uv[a] >= lo[a] && uv[a] <= hi[a]) && low < height
+            let f = Footprint::of(o, &o.source_poses[t], &scene.table);
+            (0..2).all(|a| uv[a] >= f.lo[a] && uv[a] <= f.hi[a]) && f.low_m < height
         })
         .map(|o| o.id)
 }
