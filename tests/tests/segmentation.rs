@@ -9,7 +9,10 @@ use std::sync::Arc;
 use umr_core::episode::subsample::SplitMix64;
 use umr_core::segmentation::box_tree::BoxTree;
 use umr_core::segmentation::cell_grid::CellGrid;
-use umr_core::segmentation::comotion::{EgoClouds, co_motion_frame, residuals};
+use umr_core::segmentation::comotion::{
+    EgoClouds, co_motion_frame, co_motion_frame_counted, motion_weight, offset_targets, residuals,
+};
+use umr_core::segmentation::config::Aggregation;
 use umr_core::segmentation::nearest::{CloudTree, brute_force_nearest_distance_m};
 use umr_core::segmentation::{LabelRoles, TeacherConfig, evaluate, segment};
 use umr_tests::scenes::{self, GRIPPER, PICKED, UNTOUCHED};
@@ -104,6 +107,28 @@ fn grid_box_tree_and_cloud_tree_equal_brute_force_near_and_far() {
                         // Unsettled: what it gives is an upper bound of the answer.
                         Err(upper_sq) => assert!(upper_sq.sqrt() >= exact - 1e-6, "{name}"),
                     }
+                }
+            }
+            // The cheap upper bound is one, and a bounded question gives min(d², bound).
+            assert!(
+                tree.nearest_upper_sq(q).sqrt() >= exact - 1e-6,
+                "{name} {q:?}"
+            );
+            for bound in [
+                exact * 0.5,
+                exact * 0.999,
+                exact * 1.001 + 1e-6,
+                exact * 3.0 + 0.01,
+            ] {
+                let got = tree.nearest_distance_sq_below(q, bound * bound);
+                if bound < exact * 0.9999 {
+                    assert_eq!(
+                        got.to_bits(),
+                        (bound * bound).to_bits(),
+                        "{name} {q:?} {bound}"
+                    );
+                } else if bound > exact * 1.0001 {
+                    assert!(close(got.sqrt()), "{name} {q:?} above {bound}: {got}");
                 }
             }
             // A bound below the answer is returned as it is; one above it is not.
@@ -232,9 +257,81 @@ fn g_is_zero_where_the_end_effector_does_not_move() {
     }
 }
 
+/// g of frame `t` the plain way: both residuals of every offset exactly, in the offsets'
+/// order, then the configured aggregation.
+fn plain_g(clouds: &EgoClouds, t: usize, config: &TeacherConfig) -> Vec<f32> {
+    let eps = config.epsilon_m as f32;
+    (0..clouds.clouds[t].len())
+        .map(|point| {
+            let mut values: Vec<f32> = offset_targets(t, clouds.frames(), config)
+                .into_iter()
+                .map(|target| {
+                    let delta = clouds.world_from_ee[t].inverse() * clouds.world_from_ee[target];
+                    let w = motion_weight(&delta, config) as f32;
+                    let (d_mov, d_sta) = residuals(clouds, t, target, point);
+                    w * ((d_sta - d_mov) / (d_sta + d_mov + eps))
+                })
+                .collect();
+            if values.is_empty() {
+                return 0.0;
+            }
+            match config.aggregation {
+                Aggregation::MeanOfLargest(n) => {
+                    values.sort_by(|a, b| b.total_cmp(a));
+                    let n = n.clamp(1, 8).min(values.len());
+                    values[..n].iter().sum::<f32>() / n as f32
+                }
+                Aggregation::Mean => values.iter().sum::<f32>() / values.len() as f32,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn bounded_and_skipped_questions_leave_g_bit_for_bit_as_the_plain_computation() {
+    // The bundled real demonstration, at rest, reaching, carrying and placing, and a synthetic
+    // pick-and-place with a table.
+    let sample = umr_core::episode::npz::read_npz_file(&umr_tests::sample_path()).unwrap();
+    let scene = scenes::pick_and_place(60, [0.10, 0.00], [-0.10, -0.15], [-0.15, 0.12], 4);
+    let mut shortcuts = 0;
+    for (episode, frames) in [
+        (&sample, vec![0, 40, 70, 110, 185, sample.frames() - 1]),
+        (&scene.episode, vec![0, 20, 35, 59]),
+    ] {
+        let clouds = EgoClouds::new(episode);
+        for aggregation in [Aggregation::MeanOfLargest(3), Aggregation::Mean] {
+            let config = TeacherConfig {
+                aggregation,
+                ..TeacherConfig::default()
+            };
+            for &t in &frames {
+                let (g, counts) = co_motion_frame_counted(&clouds, t, &config);
+                let expected = plain_g(&clouds, t, &config);
+                let differing = g
+                    .iter()
+                    .zip(&expected)
+                    .filter(|(a, b)| a.to_bits() != b.to_bits())
+                    .count();
+                assert_eq!(differing, 0, "{aggregation:?} frame {t}");
+                let targets = offset_targets(t, clouds.frames(), &config).len() as u64;
+                assert_eq!(counts.posed, 2 * targets * g.len() as u64);
+                // Every question is answered one way.
+                assert_eq!(counts.exact + counts.bounded + counts.skipped, counts.posed);
+                if aggregation == Aggregation::Mean {
+                    // The plain mean needs every residual (but those of Δ = I, which are 0).
+                    assert_eq!(counts.bounded, 0, "frame {t}");
+                } else {
+                    shortcuts += counts.bounded + counts.skipped;
+                }
+            }
+        }
+    }
+    // The shortcuts were taken, so the comparison above tested them.
+    assert!(shortcuts > 100_000, "{shortcuts}");
+}
+
 #[test]
 fn offsets_outside_the_episode_are_dropped_not_clamped() {
-    use umr_core::segmentation::comotion::offset_targets;
     let config = TeacherConfig::default();
     assert_eq!(offset_targets(0, 10, &config), vec![1, 2, 4, 8]);
     assert_eq!(offset_targets(9, 10, &config), vec![1, 5, 7, 8]);

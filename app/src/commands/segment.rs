@@ -118,23 +118,28 @@ pub fn run(
     loop {
         let (done, total) = teacher.progress();
         progress(done, total);
-        if teacher.step(8) {
+        if teacher.step(32) {
             break;
         }
     }
     let (done, total) = teacher.progress();
     progress(done, total);
+    let counts = teacher.query_counts();
     let comotion_s = started.elapsed().as_secs_f64() - trees_s;
     let segmentation = teacher.finish();
     let seconds = started.elapsed().as_secs_f64();
     let cues_s = seconds - trees_s - comotion_s;
     let mut report = format!(
         "{}: {} frames x {} points segmented in {seconds:.2} s (trees {trees_s:.2} s, \
-         co-motion {comotion_s:.2} s: {queries} queries, {:.1} M/s; cues {cues_s:.2} s)",
+         co-motion {comotion_s:.2} s: {queries} queries, {:.1} M/s, of them {} exact, {} \
+         bounded, {} not needed; cues {cues_s:.2} s)",
         input.display(),
         episode.frames(),
         episode.points_per_frame(),
         queries as f64 / comotion_s.max(1e-9) / 1e6,
+        counts.exact,
+        counts.bounded,
+        counts.skipped,
     );
     if let Some(out) = &options.out {
         let mut segmented = (*episode).clone();
@@ -160,6 +165,11 @@ pub fn run(
             "seconds": seconds,
             "stages_s": { "trees": trees_s, "comotion": comotion_s, "cues": cues_s },
             "comotion_queries": queries,
+            "comotion_answers": {
+                "exact": counts.exact,
+                "bounded": counts.bounded,
+                "not_needed": counts.skipped,
+            },
             "out": options.out.as_ref().map(|p| p.display().to_string()),
             "scores": scores,
         }))?);

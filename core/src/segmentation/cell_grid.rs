@@ -25,6 +25,9 @@ use super::box_tree::scan_min_sq;
 /// Rings searched before a query is left to the k-d tree.
 pub const MAX_RING: i64 = 1;
 
+/// The neighbour offsets along one axis, below, own, above.
+const STEPS: [i64; 3] = [-1, 0, 1];
+
 /// Points sorted into the cells of a uniform grid.
 #[derive(Debug, Clone)]
 pub struct CellGrid {
@@ -135,6 +138,76 @@ impl CellGrid {
         scan_min_sq(xs, ys, zs, p, best)
     }
 
+    /// The cell index of `p`, or `None` outside the grid (or not finite).
+    #[inline]
+    fn cell_index(&self, p: [f32; 3]) -> Option<[i64; 3]> {
+        let mut c = [0i64; 3];
+        for a in 0..3 {
+            let u = (p[a] - self.origin[a]) * self.inv_cell;
+            if !(u >= 0.0 && u < self.dims[a] as f32) {
+                return None;
+            }
+            // u ≥ 0 here, so truncation is the floor (and needs no libm call).
+            #[allow(clippy::cast_possible_truncation)]
+            let ca = (u as i64).min(self.dims[a] - 1);
+            c[a] = ca;
+        }
+        Some(c)
+    }
+
+    #[inline]
+    fn linear(&self, c: [i64; 3]) -> usize {
+        usize::try_from(c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])).unwrap_or(0)
+    }
+
+    /// An upper bound of the squared nearest distance from `p`, found cheaply: the nearest
+    /// point of `p`'s own cell (`f32::INFINITY` when that cell is empty or `p` lies outside
+    /// the grid).
+    #[must_use]
+    pub fn own_cell_sq(&self, p: [f32; 3]) -> f32 {
+        self.cell_index(p).map_or(f32::INFINITY, |c| {
+            self.scan(self.linear(c), p, f32::INFINITY)
+        })
+    }
+
+    /// Scan the 26 cells around cell `c` that can hold a point nearer to `p` than `best`
+    /// (squared), and return the new best. Along each axis only a neighbour whose slab is
+    /// nearer than the best distance so far can, so for a query well inside its cell there is
+    /// none to scan.
+    #[inline]
+    fn scan_ring_one(&self, c: [i64; 3], p: [f32; 3], mut best: f32) -> f32 {
+        // Per axis, the squared gap to the neighbour below, the own slab (0) and above, and
+        // whether each can hold a nearer point.
+        let mut gaps = [[0.0f32; 3]; 3];
+        let mut open = [[false, true, false]; 3];
+        for a in 0..3 {
+            let low = p[a] - (self.origin[a] + c[a] as f32 * self.cell_m);
+            let high = (self.origin[a] + (c[a] + 1) as f32 * self.cell_m) - p[a];
+            gaps[a] = [low * low, 0.0, high * high];
+            open[a][0] = c[a] > 0 && gaps[a][0] < best;
+            open[a][2] = c[a] + 1 < self.dims[a] && gaps[a][2] < best;
+        }
+        for z in 0..3 {
+            if !open[2][z] {
+                continue;
+            }
+            for y in 0..3 {
+                let gzy = gaps[2][z] + gaps[1][y];
+                if !open[1][y] || gzy >= best {
+                    continue;
+                }
+                for x in 0..3 {
+                    if !open[0][x] || (x, y, z) == (1, 1, 1) || gzy + gaps[0][x] >= best {
+                        continue;
+                    }
+                    let cell = [c[0] + STEPS[x], c[1] + STEPS[y], c[2] + STEPS[z]];
+                    best = self.scan(self.linear(cell), p, best);
+                }
+            }
+        }
+        best
+    }
+
     /// The exact nearest-neighbour distance (m) from `p` when the grid settles it within
     /// [`MAX_RING`] rings, else `None` (also for a point outside the grid or not finite).
     ///
@@ -158,22 +231,29 @@ impl CellGrid {
     /// # Errors
     /// `Err` when the rings searched do not settle the answer.
     pub fn nearest_distance_sq(&self, p: [f32; 3], max_ring: i64) -> Result<f32, f32> {
-        let mut c = [0i64; 3];
-        for a in 0..3 {
-            let u = (p[a] - self.origin[a]) * self.inv_cell;
-            // Outside the grid, or NaN: the tree answers.
-            if !(u >= 0.0 && u < self.dims[a] as f32) {
-                return Err(f32::INFINITY);
-            }
-            // u ≥ 0 here, so truncation is the floor (and needs no libm call).
-            #[allow(clippy::cast_possible_truncation)]
-            let ca = (u as i64).min(self.dims[a] - 1);
-            c[a] = ca;
-        }
-        let index = |c: [i64; 3]| -> usize {
-            usize::try_from(c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])).unwrap_or(0)
+        self.nearest_distance_sq_below(p, max_ring, f32::INFINITY)
+    }
+
+    /// [`Self::nearest_distance_sq`] of the question "the squared nearest distance, or
+    /// `bound_sq` when no point is nearer": `Ok(min(d², bound_sq))` when the rings searched
+    /// settle it, else `Err(upper)` with `upper ≥ min(d², bound_sq)` the smallest value seen.
+    /// A finite bound prunes cells from the start and settles a far query as soon as the
+    /// block searched is wider than the bound.
+    ///
+    /// # Errors
+    /// `Err` when the rings searched do not settle the answer.
+    pub fn nearest_distance_sq_below(
+        &self,
+        p: [f32; 3],
+        max_ring: i64,
+        bound_sq: f32,
+    ) -> Result<f32, f32> {
+        // Outside the grid, or NaN: the tree answers.
+        let Some(c) = self.cell_index(p) else {
+            return Err(bound_sq);
         };
-        let mut best = self.scan(index(c), p, f32::INFINITY);
+        let index = |c: [i64; 3]| self.linear(c);
+        let mut best = self.scan(index(c), p, bound_sq);
         if best == f32::INFINITY {
             // An empty cell: most such queries lie well off the cloud, where one ring rarely
             // settles them.
@@ -182,9 +262,29 @@ impl CellGrid {
         // Distance from p to the low and high face of its own cell, per axis.
         let low_face = |a: usize| p[a] - (self.origin[a] + c[a] as f32 * self.cell_m);
         let high_face = |a: usize| (self.origin[a] + (c[a] + 1) as f32 * self.cell_m) - p[a];
-        for ring in 1..=max_ring {
+        // Every point outside the block c ± ring is at least this far away.
+        let block_bound = |ring: i64| {
+            let reach = ring as f32 * self.cell_m;
+            let mut bound = f32::INFINITY;
+            for (a, &ca) in c.iter().enumerate() {
+                if ca - ring > 0 {
+                    bound = bound.min(low_face(a) + reach);
+                }
+                if ca + ring < self.dims[a] - 1 {
+                    bound = bound.min(high_face(a) + reach);
+                }
+            }
+            bound
+        };
+        if max_ring >= 1 {
+            best = self.scan_ring_one(c, p, best);
+            let bound = block_bound(1);
+            if best <= bound * bound {
+                return Ok(best);
+            }
+        }
+        for ring in 2..=max_ring {
             let h = self.cell_m;
-            let r = ring as f32;
             // Gap along axis a between p and the cells at offset o (|o| ≤ ring).
             let gap = |a: usize, o: i64| -> f32 {
                 match o.cmp(&0) {
@@ -231,16 +331,7 @@ impl CellGrid {
                     }
                 }
             }
-            // Every point outside the block c ± ring is at least `bound` away.
-            let mut bound = f32::INFINITY;
-            for (a, &ca) in c.iter().enumerate() {
-                if ca - ring > 0 {
-                    bound = bound.min(low_face(a) + r * h);
-                }
-                if ca + ring < self.dims[a] - 1 {
-                    bound = bound.min(high_face(a) + r * h);
-                }
-            }
+            let bound = block_bound(ring);
             if best <= bound * bound {
                 return Ok(best);
             }

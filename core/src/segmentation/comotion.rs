@@ -128,6 +128,9 @@ struct Largest {
 }
 
 impl Largest {
+    /// Most values kept.
+    const CAPACITY: usize = 8;
+
     const EMPTY: Self = Self {
         values: [f32::NEG_INFINITY; 8],
         count: 0,
@@ -150,6 +153,17 @@ impl Largest {
         self.values[i] = v;
     }
 
+    /// The smallest of the `keep` largest values once there are `keep` of them: a value at
+    /// most this changes neither the list nor its sum.
+    fn floor(&self, keep: usize) -> Option<f32> {
+        (keep > 0 && self.count >= keep).then(|| self.values[keep - 1])
+    }
+
+    /// Count a value shown to be at most [`Self::floor`] without computing it.
+    fn skip(&mut self) {
+        self.count += 1;
+    }
+
     fn value(&self, aggregation: Aggregation) -> f32 {
         if self.count == 0 {
             return 0.0;
@@ -164,43 +178,279 @@ impl Largest {
     }
 }
 
+/// How the nearest-neighbour questions of the co-motion evidence were answered.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct QueryCounts {
+    /// Questions the offsets inside the episode pose: two per point and offset.
+    pub posed: u64,
+    /// Answered with the exact distance, unbounded.
+    pub exact: u64,
+    /// `d_mov` asked only below a bound, with the point's `w·gap` shown not to reach its
+    /// largest values when no neighbour lies within it.
+    pub bounded: u64,
+    /// Not asked: the offset's `w` cannot reach the point's largest values, or `Δ = I`.
+    pub skipped: u64,
+}
+
+impl std::ops::Add for QueryCounts {
+    type Output = Self;
+
+    fn add(self, other: Self) -> Self {
+        Self {
+            posed: self.posed + other.posed,
+            exact: self.exact + other.exact,
+            bounded: self.bounded + other.bounded,
+            skipped: self.skipped + other.skipped,
+        }
+    }
+}
+
 /// g for every point of frame `t` (eq. 7).
 #[must_use]
 pub fn co_motion_frame(clouds: &EgoClouds, t: usize, config: &TeacherConfig) -> Vec<f32> {
+    co_motion_frame_counted(clouds, t, config).0
+}
+
+/// [`co_motion_frame`], with how its questions were answered.
+///
+/// With the mean of the n largest values, the offsets are taken in increasing order of their
+/// weight w, and a point that already holds n values, the smallest of them `v_n`, does not
+/// need every residual exactly:
+///
+/// - `w · gap < w`, so an offset with `w ≤ v_n` cannot change the point's g: both questions
+///   are skipped;
+/// - `gap` decreases as `d_mov` grows, so with `d_sta` known, `w · gap ≤ v_n` for every
+///   `d_mov ≥ D`, `D = (d_sta (1 − γ) − γ ε) / (1 + γ)`, `γ = v_n / w`: `d_mov` is asked
+///   only below D, which settles most far questions at once.
+///
+/// Each shortcut is taken only where the value it would have pushed is, in the same `f32`
+/// arithmetic, at most `v_n`, so g is bit for bit what the plain computation gives. For a
+/// world-static point the first offsets, the ones the end-effector hardly moves over, give
+/// values near 0, and the far `d_mov` of the offsets it moves over are then bounded.
+#[must_use]
+pub fn co_motion_frame_counted(
+    clouds: &EgoClouds,
+    t: usize,
+    config: &TeacherConfig,
+) -> (Vec<f32>, QueryCounts) {
     let cloud = &clouds.clouds[t];
     let keep = match config.aggregation {
-        Aggregation::MeanOfLargest(n) => n,
+        Aggregation::MeanOfLargest(n) => n.min(Largest::CAPACITY),
         Aggregation::Mean => 0,
     };
     let mut aggregates = vec![Largest::EMPTY; cloud.len()];
+    let mut counts = QueryCounts::default();
     let eps = config.epsilon_m as f32;
+    let mut targets: Vec<(usize, Pose, f32)> = offset_targets(t, clouds.frames(), config)
+        .into_iter()
+        .map(|target| {
+            let delta = clouds.world_from_ee[t].inverse() * clouds.world_from_ee[target];
+            let w = motion_weight(&delta, config) as f32;
+            (target, delta, w)
+        })
+        .collect();
+    if keep > 0 {
+        // The order does not change the n largest values nor their sum (taken in sorted
+        // order); the plain mean keeps the offsets' order, so that its sum does not change.
+        targets.sort_by(|a, b| a.2.total_cmp(&b.2));
+    }
     // Neighbouring queries one after another: the tree stays in cache.
     let order = spatial_order(cloud);
-    for target in offset_targets(t, clouds.frames(), config) {
-        let delta = clouds.world_from_ee[t].inverse() * clouds.world_from_ee[target];
-        let w = motion_weight(&delta, config) as f32;
-        let tree = &clouds.trees[target];
-        if tree.is_empty() {
-            continue;
-        }
-        let static_to_target = PointTransform::new(&delta.inverse());
-        let identity = delta.translation.vector.norm() == 0.0 && delta.rotation.angle() == 0.0;
-        for &i in &order {
-            let x = cloud[i as usize];
-            let gap = if identity {
-                0.0
-            } else {
-                let d_mov = tree.nearest_distance_m(x);
-                let d_sta = tree.nearest_distance_m(static_to_target.apply(x));
-                (d_sta - d_mov) / (d_sta + d_mov + eps)
+    let pass = |targets: &mut dyn Iterator<Item = &(usize, Pose, f32)>,
+                points: &[u32],
+                aggregates: &mut [Largest],
+                counts: &mut QueryCounts| {
+        for (target, delta, w) in targets {
+            let offset = Offset {
+                tree: &clouds.trees[*target],
+                static_to_target: PointTransform::new(&delta.inverse()),
+                identity: delta.translation.vector.norm() == 0.0 && delta.rotation.angle() == 0.0,
+                w: *w,
+                eps,
+                keep,
             };
-            aggregates[i as usize].push(w * gap, keep);
+            offset.visit(cloud, points, aggregates, counts);
         }
-    }
-    aggregates
+    };
+    // The offsets that give every point its first values, then the rest: in increasing w for
+    // a point whose values so far say it stays put (its floor is low, and the large-w offsets
+    // are bounded), in decreasing w for one that rides with the end-effector (its floor rises
+    // at once, and the small-w offsets are skipped).
+    let first = keep.min(targets.len());
+    pass(
+        &mut targets[..first].iter(),
+        &order,
+        &mut aggregates,
+        &mut counts,
+    );
+    let (riding, staying): (Vec<u32>, Vec<u32>) = order
+        .iter()
+        .partition(|&&i| aggregates[i as usize].values[0] > 0.0);
+    pass(
+        &mut targets[first..].iter(),
+        &staying,
+        &mut aggregates,
+        &mut counts,
+    );
+    pass(
+        &mut targets[first..].iter().rev(),
+        &riding,
+        &mut aggregates,
+        &mut counts,
+    );
+    let g = aggregates
         .iter()
         .map(|a| a.value(config.aggregation))
-        .collect()
+        .collect();
+    (g, counts)
+}
+
+/// One offset's target tree and motion, applied to the points of frame t.
+struct Offset<'a> {
+    tree: &'a CloudTree,
+    static_to_target: PointTransform,
+    identity: bool,
+    w: f32,
+    eps: f32,
+    keep: usize,
+}
+
+impl Offset<'_> {
+    fn value(&self, d_sta: f32, d_mov: f32) -> f32 {
+        self.w * ((d_sta - d_mov) / (d_sta + d_mov + self.eps))
+    }
+
+    /// Push this offset's `w·gap` of each of `points` (or show it is not needed).
+    fn visit(
+        &self,
+        cloud: &[[f32; 3]],
+        points: &[u32],
+        aggregates: &mut [Largest],
+        counts: &mut QueryCounts,
+    ) {
+        let (tree, keep, w) = (self.tree, self.keep, self.w);
+        if tree.is_empty() {
+            return;
+        }
+        let pair = points.len() as u64 * 2;
+        counts.posed += pair;
+        if self.identity {
+            counts.skipped += pair;
+            for &i in points {
+                aggregates[i as usize].push(0.0, keep);
+            }
+            return;
+        }
+        let value = |d_sta: f32, d_mov: f32| self.value(d_sta, d_mov);
+        for &i in points {
+            let aggregate = &mut aggregates[i as usize];
+            let x = cloud[i as usize];
+            let Some(floor) = aggregate.floor(keep) else {
+                let d_mov = tree.nearest_distance_m(x);
+                let d_sta = tree.nearest_distance_m(self.static_to_target.apply(x));
+                counts.exact += 2;
+                aggregate.push(value(d_sta, d_mov), keep);
+                continue;
+            };
+            if w <= floor {
+                counts.skipped += 2;
+                aggregate.skip();
+                continue;
+            }
+            let x_static = self.static_to_target.apply(x);
+            // First with an upper bound of d_sta from its own cell (w·gap grows with d_sta,
+            // so the bound on d_mov it gives holds for the exact d_sta too).
+            let s_upper = tree.nearest_upper_sq(x_static).sqrt();
+            if s_upper.is_finite() {
+                match mov_bound_sq(s_upper, w, floor, self.eps, &value) {
+                    MovBound::Skip => {
+                        counts.skipped += 2;
+                        aggregate.skip();
+                        continue;
+                    }
+                    MovBound::Below(bound_sq) => {
+                        counts.bounded += 1;
+                        let d_sq = tree.nearest_distance_sq_below(x, bound_sq);
+                        if d_sq < bound_sq {
+                            counts.exact += 1;
+                            let d_sta = tree.nearest_distance_m(x_static);
+                            aggregate.push(value(d_sta, d_sq.sqrt()), keep);
+                        } else {
+                            counts.skipped += 1;
+                            aggregate.skip();
+                        }
+                        continue;
+                    }
+                    MovBound::None => {}
+                }
+            }
+            let d_sta = tree.nearest_distance_m(x_static);
+            counts.exact += 1;
+            match mov_bound_sq(d_sta, w, floor, self.eps, &value) {
+                MovBound::Skip => {
+                    counts.skipped += 1;
+                    aggregate.skip();
+                }
+                MovBound::Below(bound_sq) => {
+                    counts.bounded += 1;
+                    let d_sq = tree.nearest_distance_sq_below(x, bound_sq);
+                    if d_sq < bound_sq {
+                        aggregate.push(value(d_sta, d_sq.sqrt()), keep);
+                    } else {
+                        aggregate.skip();
+                    }
+                }
+                MovBound::None => {
+                    counts.exact += 1;
+                    aggregate.push(value(d_sta, tree.nearest_distance_m(x)), keep);
+                }
+            }
+        }
+    }
+}
+
+/// What `d_mov` must be known for, given `d_sta`, the weight and the point's floor `v_n`.
+enum MovBound {
+    /// Even `d_mov = 0` gives at most `v_n`.
+    Skip,
+    /// Only a `d_mov` with `d_mov² < bound` can give more than `v_n`.
+    Below(f32),
+    /// No bound that is safe in `f32`: ask exactly.
+    None,
+}
+
+/// The bound of [`co_motion_frame_counted`]: `D` solves `value(d_sta, D) = v_n`, and is used
+/// only when `value` at `sqrt(D²)` (the distance a bounded answer guarantees) is at most `v_n`.
+fn mov_bound_sq(
+    d_sta: f32,
+    w: f32,
+    floor: f32,
+    eps: f32,
+    value: &dyn Fn(f32, f32) -> f32,
+) -> MovBound {
+    if w.is_nan() || w <= 0.0 || !d_sta.is_finite() {
+        return MovBound::None;
+    }
+    let gamma = floor / w;
+    if gamma.is_nan() || gamma <= -1.0 {
+        return MovBound::None;
+    }
+    let d = (d_sta * (1.0 - gamma) - gamma * eps) / (1.0 + gamma);
+    if d.is_nan() || d <= 0.0 || !d.is_finite() {
+        return if value(d_sta, 0.0) <= floor {
+            MovBound::Skip
+        } else {
+            MovBound::None
+        };
+    }
+    // D itself may round to a value just above v_n; a bound a little wider is as good.
+    let d = d * (1.0 + 1e-5);
+    let bound_sq = d * d;
+    if value(d_sta, bound_sq.sqrt()) <= floor {
+        MovBound::Below(bound_sq)
+    } else {
+        MovBound::None
+    }
 }
 
 /// The two residuals `(d_mov, d_sta)` of one point of frame `t` for the frame `target = t + k`

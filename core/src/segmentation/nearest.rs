@@ -74,48 +74,82 @@ impl CloudTree {
     /// ```
     #[must_use]
     pub fn nearest_distance_m(&self, p: [f32; 3]) -> f32 {
+        self.nearest_distance_sq_below(p, f32::INFINITY).sqrt()
+    }
+
+    /// An upper bound of the squared nearest distance from `p`, found cheaply (the nearest
+    /// point of its grid cell); `f32::INFINITY` where there is none.
+    #[must_use]
+    pub fn nearest_upper_sq(&self, p: [f32; 3]) -> f32 {
+        self.grid
+            .as_ref()
+            .map_or(f32::INFINITY, |g| g.own_cell_sq(p))
+    }
+
+    /// `min(d², bound_sq)` for the distance d from `p` to the nearest point of the cloud:
+    /// the exact squared distance when a point lies nearer than `sqrt(bound_sq)`, else
+    /// `bound_sq`. A bounded question is cheaper than an unbounded one for a query far from
+    /// the cloud. `bound_sq` for an empty cloud.
+    ///
+    /// ```
+    /// use umr_core::segmentation::nearest::CloudTree;
+    /// let tree = CloudTree::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]);
+    /// assert!((tree.nearest_distance_sq_below([0.9, 0.0, 0.0], 1.0) - 0.01).abs() < 1e-6);
+    /// assert_eq!(tree.nearest_distance_sq_below([0.5, 3.0, 0.0], 4.0), 4.0);
+    /// ```
+    #[must_use]
+    pub fn nearest_distance_sq_below(&self, p: [f32; 3], bound_sq: f32) -> f32 {
         let upper_sq = match self
             .grid
             .as_ref()
-            .map(|g| g.nearest_distance_sq(p, MAX_RING))
+            .map(|g| g.nearest_distance_sq_below(p, MAX_RING, bound_sq))
         {
-            Some(Ok(exact_sq)) => return exact_sq.sqrt(),
+            Some(Ok(sq)) => return sq,
             Some(Err(upper_sq)) => upper_sq,
-            None => f32::INFINITY,
+            None => bound_sq,
         };
         match &self.boxes {
-            Some(boxes) => boxes.nearest_distance_sq_below(p, upper_sq).sqrt(),
-            None => self.tree_distance_m(p),
+            Some(boxes) => boxes.nearest_distance_sq_below(p, upper_sq),
+            None => self.tree_distance_sq(p).min(bound_sq),
         }
     }
 
     /// The k-d tree's answer alone (the grid bypassed), for tests and benchmarks.
     #[must_use]
     pub fn tree_distance_m(&self, p: [f32; 3]) -> f32 {
+        self.tree_distance_sq(p).sqrt()
+    }
+
+    /// The k-d tree's squared distance (`f32::INFINITY` for an empty cloud).
+    fn tree_distance_sq(&self, p: [f32; 3]) -> f32 {
         match &self.tree {
-            Some(tree) if self.len > 0 => tree
-                .query(&p)
-                .nearest_one::<SquaredEuclidean<f32>>()
-                .execute()
-                .distance
-                .sqrt(),
+            Some(tree) if self.len > 0 => {
+                tree.query(&p)
+                    .nearest_one::<SquaredEuclidean<f32>>()
+                    .execute()
+                    .distance
+            }
             _ => f32::INFINITY,
         }
     }
 }
 
 impl CloudTree {
-    /// Distance (m) to the nearest point if one lies within `radius_m`, else `None`: a bounded
-    /// search, much faster than [`Self::nearest_distance_m`] for points far from the cloud.
+    /// Distance (m) to the nearest point if one lies within `radius_m` (strictly nearer),
+    /// else `None`: a bounded search, much faster than [`Self::nearest_distance_m`] for
+    /// points far from the cloud.
+    ///
+    /// ```
+    /// use umr_core::segmentation::nearest::CloudTree;
+    /// let tree = CloudTree::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]);
+    /// assert!((tree.nearest_within_m([0.9, 0.0, 0.0], 0.2).unwrap() - 0.1).abs() < 1e-6);
+    /// assert!(tree.nearest_within_m([0.5, 0.0, 0.0], 0.2).is_none());
+    /// ```
     #[must_use]
     pub fn nearest_within_m(&self, p: [f32; 3], radius_m: f32) -> Option<f32> {
-        let tree = self.tree.as_ref().filter(|_| self.len > 0)?;
-        tree.query(&p)
-            .nearest_n::<SquaredEuclidean<f32>>(std::num::NonZero::<usize>::MIN)
-            .within(radius_m * radius_m)
-            .execute()
-            .first()
-            .map(|r| r.distance.sqrt())
+        let bound_sq = radius_m * radius_m;
+        let d_sq = self.nearest_distance_sq_below(p, bound_sq);
+        (d_sq < bound_sq).then(|| d_sq.sqrt())
     }
 }
 

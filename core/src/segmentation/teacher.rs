@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use super::comotion::{EgoClouds, co_motion_frame};
+use super::comotion::{EgoClouds, QueryCounts, co_motion_frame_counted};
 use super::config::TeacherConfig;
 use super::cues::{Cues, cues, fuse};
 use crate::episode::npy::{ArrayData, NpyArray};
@@ -98,6 +98,7 @@ pub struct TeacherRun {
     clouds: EgoClouds,
     g: Vec<f32>,
     next_frame: usize,
+    counts: QueryCounts,
 }
 
 impl TeacherRun {
@@ -111,6 +112,7 @@ impl TeacherRun {
             config,
             clouds,
             next_frame: 0,
+            counts: QueryCounts::default(),
         }
     }
 
@@ -124,6 +126,13 @@ impl TeacherRun {
             .sum::<usize>()
             * 2
             * self.episode.points_per_frame()
+    }
+
+    /// How the questions of the frames done so far were answered (exactly, below a bound, or
+    /// not asked: see [`super::comotion::co_motion_frame_counted`]).
+    #[must_use]
+    pub fn query_counts(&self) -> QueryCounts {
+        self.counts
     }
 
     /// Frames whose g is done, and frames in all.
@@ -141,19 +150,20 @@ impl TeacherRun {
             .min(self.episode.frames());
         let range = self.next_frame..end;
         #[cfg(feature = "parallel")]
-        let parts: Vec<Vec<f32>> = {
+        let parts: Vec<(Vec<f32>, QueryCounts)> = {
             use rayon::prelude::*;
             range
                 .into_par_iter()
-                .map(|t| co_motion_frame(&self.clouds, t, &self.config))
+                .map(|t| co_motion_frame_counted(&self.clouds, t, &self.config))
                 .collect()
         };
         #[cfg(not(feature = "parallel"))]
-        let parts: Vec<Vec<f32>> = range
-            .map(|t| co_motion_frame(&self.clouds, t, &self.config))
+        let parts: Vec<(Vec<f32>, QueryCounts)> = range
+            .map(|t| co_motion_frame_counted(&self.clouds, t, &self.config))
             .collect();
-        for part in parts {
+        for (part, counts) in parts {
             self.g.extend(part);
+            self.counts = self.counts + counts;
         }
         self.next_frame = end;
         self.next_frame == self.episode.frames()
