@@ -272,32 +272,19 @@ pub fn co_motion_frame_counted(
             offset.visit(cloud, points, aggregates, counts);
         }
     };
-    // The offsets that give every point its first values, then the rest: in increasing w for
-    // a point whose values so far say it stays put (its floor is low, and the large-w offsets
-    // are bounded), in decreasing w for one that rides with the end-effector (its floor rises
-    // at once, and the small-w offsets are skipped).
-    let first = keep.min(targets.len());
-    pass(
-        &mut targets[..first].iter(),
-        &order,
-        &mut aggregates,
-        &mut counts,
-    );
-    let (riding, staying): (Vec<u32>, Vec<u32>) = order
-        .iter()
-        .partition(|&&i| aggregates[i as usize].values[0] > 0.0);
-    pass(
-        &mut targets[first..].iter(),
-        &staying,
-        &mut aggregates,
-        &mut counts,
-    );
-    pass(
-        &mut targets[first..].iter().rev(),
-        &riding,
-        &mut aggregates,
-        &mut counts,
-    );
+    // The `keep` offsets of least motion first: a point that stays put gets its largest
+    // values from them, so its floor is high from the start and the far d_mov of the offsets
+    // that move are bounded. Then the rest from the most motion down: a point that rides with
+    // the end-effector gets its largest values from those, and its floor then rises above
+    // the weights of the offsets left, which are skipped.
+    // (The plain mean keeps the offsets' order.)
+    if keep == 0 {
+        pass(&mut targets.iter(), &order, &mut aggregates, &mut counts);
+    } else {
+        let (least, rest) = targets.split_at(keep.min(targets.len()));
+        pass(&mut least.iter(), &order, &mut aggregates, &mut counts);
+        pass(&mut rest.iter().rev(), &order, &mut aggregates, &mut counts);
+    }
     let g = aggregates
         .iter()
         .map(|a| a.value(config.aggregation))
