@@ -98,7 +98,6 @@ fn grid_box_tree_and_cloud_tree_equal_brute_force_near_and_far() {
             let exact = brute_force_nearest_distance_m(&cloud, q);
             let close = |d: f32| (d - exact).abs() <= 1e-6 * (1.0 + exact);
             assert!(close(tree.nearest_distance_m(q)), "{name} {q:?}");
-            assert!(close(tree.tree_distance_m(q)), "{name} {q:?}");
             assert!(close(boxes.nearest_distance_m(q)), "{name} {q:?}");
             for grid in &grids {
                 for rings in [1, 2, 3] {
@@ -109,6 +108,18 @@ fn grid_box_tree_and_cloud_tree_equal_brute_force_near_and_far() {
                     }
                 }
             }
+            // The second nearest (the spacing estimate's question) by brute force.
+            let mut all: Vec<f32> = cloud
+                .iter()
+                .map(|c| (c[0] - q[0]).powi(2) + (c[1] - q[1]).powi(2) + (c[2] - q[2]).powi(2))
+                .collect();
+            all.sort_by(f32::total_cmp);
+            let second = all.get(1).copied().unwrap_or(f32::INFINITY);
+            let got = boxes.second_nearest_sq(q);
+            assert!(
+                got.to_bits() == second.to_bits() || (got - second).abs() <= 1e-6 * (1.0 + second),
+                "{name} {q:?}: {got} vs {second}"
+            );
             // The cheap upper bound is one, and a bounded question gives min(d², bound).
             assert!(
                 tree.nearest_upper_sq(q).sqrt() >= exact - 1e-6,

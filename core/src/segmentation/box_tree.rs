@@ -189,6 +189,51 @@ impl BoxTree {
         best
     }
 
+    /// The second smallest squared distance from `p` to the points (a point of the cloud
+    /// queried at itself gets the distance to its nearest other point; a repeated point, 0);
+    /// `f32::INFINITY` for a cloud of one point.
+    ///
+    /// ```
+    /// use umr_core::segmentation::box_tree::BoxTree;
+    /// let tree = BoxTree::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [3.0, 0.0, 0.0]]).unwrap();
+    /// assert_eq!(tree.second_nearest_sq([1.0, 0.0, 0.0]), 1.0);
+    /// ```
+    #[must_use]
+    pub fn second_nearest_sq(&self, p: [f32; 3]) -> f32 {
+        let (mut first, mut second) = (f32::INFINITY, f32::INFINITY);
+        let mut stack = vec![0u32];
+        while let Some(index) = stack.pop() {
+            let node = &self.nodes[index as usize];
+            if box_distance_sq(&node.lo, &node.hi, p) >= second {
+                continue;
+            }
+            if node.count > 0 {
+                let start = node.first as usize;
+                for j in start..start + node.count as usize {
+                    let (dx, dy, dz) = (self.xs[j] - p[0], self.ys[j] - p[1], self.zs[j] - p[2]);
+                    let d = dx * dx + dy * dy + dz * dz;
+                    if d < first {
+                        second = first;
+                        first = d;
+                    } else if d < second {
+                        second = d;
+                    }
+                }
+                continue;
+            }
+            // Nearer child last, so that it is searched first.
+            let (a, b) = (node.first, node.first + 1);
+            let da = box_distance_sq(&self.nodes[a as usize].lo, &self.nodes[a as usize].hi, p);
+            let db = box_distance_sq(&self.nodes[b as usize].lo, &self.nodes[b as usize].hi, p);
+            if da <= db {
+                stack.extend([b, a]);
+            } else {
+                stack.extend([a, b]);
+            }
+        }
+        second
+    }
+
     /// Euclidean distance (m) from `p` to the nearest point.
     ///
     /// ```

@@ -1,13 +1,11 @@
 //! Nearest-neighbour distances in one frame's cloud, built once per frame and reused for every
-//! temporal offset and cue. A kiddo k-d tree (immutable, f32) answers the radius queries of the
-//! cues and estimates the sampling spacing. The co-motion evidence asks two unbounded nearest
-//! distances per point and offset, about 42 M for a 222 × 8192 episode; those go first to a
-//! uniform [`CellGrid`] (one ring of cells around the query), which settles most queries that
-//! land near the cloud, and the rest, which lie centimetres off it, to a [`BoxTree`] of tight
-//! boxes, which prunes such queries better than split planes do. Every answer is exact: the
-//! tests compare all three with brute force.
-
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
+//! temporal offset and cue. The co-motion evidence asks two nearest distances per point and
+//! offset, about 42 M for a 222 × 8192 episode; they go first to a uniform [`CellGrid`] (one
+//! ring of cells around the query), which settles most queries that land near the cloud, and
+//! the rest, which lie centimetres off it, to a [`BoxTree`] of tight boxes, which prunes such
+//! queries better than split planes do. A question may come with a bound ("the distance, if a
+//! point is nearer than this"), which both answer faster for a far query; the cues' radius
+//! questions are such. Every answer is exact: the tests compare them with brute force.
 
 use super::box_tree::BoxTree;
 use super::cell_grid::{CellGrid, MAX_RING};
@@ -20,29 +18,28 @@ const MAX_CELLS_PER_POINT: f32 = 4.0;
 /// Points sampled to estimate the spacing.
 const SPACING_SAMPLES: usize = 256;
 
-/// A cloud with its k-d tree and cell grid.
+/// A cloud with its box tree and cell grid.
 pub struct CloudTree {
-    tree: Option<ImmutableKdTree<f32, 3>>,
     grid: Option<CellGrid>,
     boxes: Option<BoxTree>,
     len: usize,
 }
 
 impl CloudTree {
-    /// Build the tree and grid of `points` (an empty cloud gives a tree that finds nothing).
+    /// Build the box tree and grid of `points` (an empty cloud, or one with a point that is
+    /// not finite, gives a tree that finds nothing).
     #[must_use]
     pub fn new(points: &[[f32; 3]]) -> Self {
-        let tree = ImmutableKdTree::new_from_slice(points).ok();
-        let grid = tree
+        let boxes = BoxTree::new(points);
+        let grid = boxes
             .as_ref()
-            .and_then(|tree| spacing_with_tree(tree, points, SPACING_SAMPLES))
+            .and_then(|boxes| spacing_with_tree(boxes, points, SPACING_SAMPLES))
             .filter(|&s| s > 0.0)
             .and_then(|s| CellGrid::new(points, CELL_SPACINGS * s, MAX_CELLS_PER_POINT));
         Self {
-            tree,
             grid,
-            boxes: BoxTree::new(points),
-            len: points.len(),
+            len: if boxes.is_some() { points.len() } else { 0 },
+            boxes,
         }
     }
 
@@ -61,7 +58,7 @@ impl CloudTree {
     /// Whether the tree holds no point.
     #[must_use]
     pub fn is_empty(&self) -> bool {
-        self.tree.is_none() || self.len == 0
+        self.boxes.is_none() || self.len == 0
     }
 
     /// Euclidean distance (m) from `p` to the nearest point of the cloud; `f32::INFINITY` when
@@ -110,26 +107,7 @@ impl CloudTree {
         };
         match &self.boxes {
             Some(boxes) => boxes.nearest_distance_sq_below(p, upper_sq),
-            None => self.tree_distance_sq(p).min(bound_sq),
-        }
-    }
-
-    /// The k-d tree's answer alone (the grid bypassed), for tests and benchmarks.
-    #[must_use]
-    pub fn tree_distance_m(&self, p: [f32; 3]) -> f32 {
-        self.tree_distance_sq(p).sqrt()
-    }
-
-    /// The k-d tree's squared distance (`f32::INFINITY` for an empty cloud).
-    fn tree_distance_sq(&self, p: [f32; 3]) -> f32 {
-        match &self.tree {
-            Some(tree) if self.len > 0 => {
-                tree.query(&p)
-                    .nearest_one::<SquaredEuclidean<f32>>()
-                    .execute()
-                    .distance
-            }
-            _ => f32::INFINITY,
+            None => bound_sq,
         }
     }
 }
@@ -215,41 +193,24 @@ pub fn brute_force_nearest_distance_m(points: &[[f32; 3]], p: [f32; 3]) -> f32 {
 }
 
 /// Median distance from a point of `points` to its nearest other point: the cloud's sampling
-/// spacing. Uses at most `max_samples` evenly spaced points; `None` for fewer than 2 points.
+/// spacing. Uses at most `max_samples` evenly spaced points; `None` for fewer than 2 points
+/// (or a point that is not finite).
 #[must_use]
 pub fn median_spacing_m(points: &[[f32; 3]], max_samples: usize) -> Option<f32> {
-    if points.len() < 2 {
-        return None;
-    }
-    let tree = ImmutableKdTree::<f32, 3>::new_from_slice(points).ok()?;
-    spacing_with_tree(&tree, points, max_samples)
+    spacing_with_tree(&BoxTree::new(points)?, points, max_samples)
 }
 
 /// [`median_spacing_m`] with the cloud's tree already built.
-fn spacing_with_tree(
-    tree: &ImmutableKdTree<f32, 3>,
-    points: &[[f32; 3]],
-    max_samples: usize,
-) -> Option<f32> {
+fn spacing_with_tree(tree: &BoxTree, points: &[[f32; 3]], max_samples: usize) -> Option<f32> {
     if points.len() < 2 {
         return None;
     }
     let step = (points.len() / max_samples.max(1)).max(1);
-    let two = std::num::NonZero::new(2usize)?;
     let mut distances: Vec<f32> = points
         .iter()
         .step_by(step)
-        .filter_map(|p| {
-            tree.query(p)
-                .nearest_n::<SquaredEuclidean<f32>>(two)
-                .execute()
-                .get(1)
-                .map(|r| r.distance.sqrt())
-        })
+        .map(|&p| tree.second_nearest_sq(p).sqrt())
         .collect();
-    if distances.is_empty() {
-        return None;
-    }
     let mid = distances.len() / 2;
     let (_, median, _) = distances.select_nth_unstable_by(mid, f32::total_cmp);
     Some(*median)
