@@ -69,6 +69,66 @@ fn test_clouds(rng: &mut SplitMix64) -> Vec<(&'static str, Vec<[f32; 3]>)> {
     ]
 }
 
+/// The `CloudTree` and `BoxTree` questions besides the plain nearest distance, at `q`, against
+/// brute force: two at once, the second nearest, the cheap upper bound and bounded questions.
+fn check_cloud_tree_questions(
+    name: &str,
+    cloud: &[[f32; 3]],
+    tree: &CloudTree,
+    boxes: &BoxTree,
+    q: [f32; 3],
+) {
+    let exact = brute_force_nearest_distance_m(cloud, q);
+    let close = |d: f32| (d - exact).abs() <= 1e-6 * (1.0 + exact);
+    // Two questions at once, for a point near q (same cell, mostly) and one far away.
+    for other in [
+        [q[0] + 0.002, q[1] - 0.001, q[2]],
+        [q[0] + 0.3, q[1], q[2] - 0.2],
+    ] {
+        let (d_q, d_other) = tree.nearest_pair_m(q, other);
+        let exact_other = brute_force_nearest_distance_m(cloud, other);
+        assert!(close(d_q), "{name} {q:?}");
+        assert!(
+            (d_other - exact_other).abs() <= 1e-6 * (1.0 + exact_other),
+            "{name} {other:?}"
+        );
+    }
+    // The second nearest (the spacing estimate's question) by brute force.
+    let mut all: Vec<f32> = cloud
+        .iter()
+        .map(|c| (c[0] - q[0]).powi(2) + (c[1] - q[1]).powi(2) + (c[2] - q[2]).powi(2))
+        .collect();
+    all.sort_by(f32::total_cmp);
+    let second = all.get(1).copied().unwrap_or(f32::INFINITY);
+    let got = boxes.second_nearest_sq(q);
+    assert!(
+        got.to_bits() == second.to_bits() || (got - second).abs() <= 1e-6 * (1.0 + second),
+        "{name} {q:?}: {got} vs {second}"
+    );
+    // The cheap upper bound is one, and a bounded question gives min(d², bound).
+    assert!(
+        tree.nearest_upper_sq(q).sqrt() >= exact - 1e-6,
+        "{name} {q:?}"
+    );
+    for bound in [
+        exact * 0.5,
+        exact * 0.999,
+        exact * 1.001 + 1e-6,
+        exact * 3.0 + 0.01,
+    ] {
+        let got = tree.nearest_distance_sq_below(q, bound * bound);
+        if bound < exact * 0.9999 {
+            assert_eq!(
+                got.to_bits(),
+                (bound * bound).to_bits(),
+                "{name} {q:?} {bound}"
+            );
+        } else if bound > exact * 1.0001 {
+            assert!(close(got.sqrt()), "{name} {q:?} above {bound}: {got}");
+        }
+    }
+}
+
 #[test]
 fn grid_box_tree_and_cloud_tree_equal_brute_force_near_and_far() {
     let mut rng = SplitMix64::new(11);
@@ -108,40 +168,7 @@ fn grid_box_tree_and_cloud_tree_equal_brute_force_near_and_far() {
                     }
                 }
             }
-            // The second nearest (the spacing estimate's question) by brute force.
-            let mut all: Vec<f32> = cloud
-                .iter()
-                .map(|c| (c[0] - q[0]).powi(2) + (c[1] - q[1]).powi(2) + (c[2] - q[2]).powi(2))
-                .collect();
-            all.sort_by(f32::total_cmp);
-            let second = all.get(1).copied().unwrap_or(f32::INFINITY);
-            let got = boxes.second_nearest_sq(q);
-            assert!(
-                got.to_bits() == second.to_bits() || (got - second).abs() <= 1e-6 * (1.0 + second),
-                "{name} {q:?}: {got} vs {second}"
-            );
-            // The cheap upper bound is one, and a bounded question gives min(d², bound).
-            assert!(
-                tree.nearest_upper_sq(q).sqrt() >= exact - 1e-6,
-                "{name} {q:?}"
-            );
-            for bound in [
-                exact * 0.5,
-                exact * 0.999,
-                exact * 1.001 + 1e-6,
-                exact * 3.0 + 0.01,
-            ] {
-                let got = tree.nearest_distance_sq_below(q, bound * bound);
-                if bound < exact * 0.9999 {
-                    assert_eq!(
-                        got.to_bits(),
-                        (bound * bound).to_bits(),
-                        "{name} {q:?} {bound}"
-                    );
-                } else if bound > exact * 1.0001 {
-                    assert!(close(got.sqrt()), "{name} {q:?} above {bound}: {got}");
-                }
-            }
+            check_cloud_tree_questions(name, &cloud, &tree, &boxes, q);
             // A bound below the answer is returned as it is; one above it is not.
             let below = exact * 0.5;
             assert!(

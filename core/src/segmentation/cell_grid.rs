@@ -20,7 +20,7 @@
 //! surface holds a handful of points, and the number of cells stays within a small multiple
 //! of the number of points.
 
-use super::box_tree::scan_min_sq;
+use super::box_tree::{scan_min_sq, scan_pair_min_sq};
 
 /// Rings searched before a query is left to the k-d tree.
 pub const MAX_RING: i64 = 1;
@@ -252,8 +252,48 @@ impl CellGrid {
         let Some(c) = self.cell_index(p) else {
             return Err(bound_sq);
         };
+        let best = self.scan(self.linear(c), p, bound_sq);
+        self.settle(c, p, best, max_ring)
+    }
+
+    /// Two unbounded questions at once, [`Self::nearest_distance_sq`] of `p` and of `q`: when
+    /// both fall in the same cell, that cell is scanned once for both.
+    ///
+    /// # Errors
+    /// Each `Err` as for [`Self::nearest_distance_sq`].
+    pub fn nearest_pair_sq(
+        &self,
+        p: [f32; 3],
+        q: [f32; 3],
+        max_ring: i64,
+    ) -> (Result<f32, f32>, Result<f32, f32>) {
+        match (self.cell_index(p), self.cell_index(q)) {
+            (Some(cp), Some(cq)) if cp == cq => {
+                let index = self.linear(cp);
+                let (start, end) = (self.starts[index] as usize, self.starts[index + 1] as usize);
+                let (bp, bq) = scan_pair_min_sq(
+                    &self.xs[start..end],
+                    &self.ys[start..end],
+                    &self.zs[start..end],
+                    p,
+                    q,
+                );
+                (
+                    self.settle(cp, p, bp, max_ring),
+                    self.settle(cq, q, bq, max_ring),
+                )
+            }
+            _ => (
+                self.nearest_distance_sq(p, max_ring),
+                self.nearest_distance_sq(q, max_ring),
+            ),
+        }
+    }
+
+    /// The search after `p`'s own cell `c` gave `best`: the rings, then whether they settle.
+    #[inline]
+    fn settle(&self, c: [i64; 3], p: [f32; 3], mut best: f32, max_ring: i64) -> Result<f32, f32> {
         let index = |c: [i64; 3]| self.linear(c);
-        let mut best = self.scan(index(c), p, bound_sq);
         if best == f32::INFINITY {
             // An empty cell: most such queries lie well off the cloud, where one ring rarely
             // settles them.

@@ -238,6 +238,10 @@ pub fn co_motion_frame_counted(
         Aggregation::MeanOfLargest(n) => n.min(Largest::CAPACITY),
         Aggregation::Mean => 0,
     };
+    // The points in an order that keeps neighbours together (so that consecutive queries
+    // reuse the target's cells in cache), with their aggregates in the same order.
+    let order = spatial_order(cloud);
+    let sorted: Vec<[f32; 3]> = order.iter().map(|&i| cloud[i as usize]).collect();
     let mut aggregates = vec![Largest::EMPTY; cloud.len()];
     let mut counts = QueryCounts::default();
     let eps = config.epsilon_m as f32;
@@ -254,10 +258,7 @@ pub fn co_motion_frame_counted(
         // order); the plain mean keeps the offsets' order, so that its sum does not change.
         targets.sort_by(|a, b| a.2.total_cmp(&b.2));
     }
-    // Neighbouring queries one after another: the tree stays in cache.
-    let order = spatial_order(cloud);
     let pass = |targets: &mut dyn Iterator<Item = &(usize, Pose, f32)>,
-                points: &[u32],
                 aggregates: &mut [Largest],
                 counts: &mut QueryCounts| {
         for (target, delta, w) in targets {
@@ -269,7 +270,7 @@ pub fn co_motion_frame_counted(
                 eps,
                 keep,
             };
-            offset.visit(cloud, points, aggregates, counts);
+            offset.visit(&sorted, aggregates, counts);
         }
     };
     // The `keep` offsets of least motion first: a point that stays put gets its largest
@@ -279,16 +280,16 @@ pub fn co_motion_frame_counted(
     // the weights of the offsets left, which are skipped.
     // (The plain mean keeps the offsets' order.)
     if keep == 0 {
-        pass(&mut targets.iter(), &order, &mut aggregates, &mut counts);
+        pass(&mut targets.iter(), &mut aggregates, &mut counts);
     } else {
         let (least, rest) = targets.split_at(keep.min(targets.len()));
-        pass(&mut least.iter(), &order, &mut aggregates, &mut counts);
-        pass(&mut rest.iter().rev(), &order, &mut aggregates, &mut counts);
+        pass(&mut least.iter(), &mut aggregates, &mut counts);
+        pass(&mut rest.iter().rev(), &mut aggregates, &mut counts);
     }
-    let g = aggregates
-        .iter()
-        .map(|a| a.value(config.aggregation))
-        .collect();
+    let mut g = vec![0.0; cloud.len()];
+    for (&i, aggregate) in order.iter().zip(&aggregates) {
+        g[i as usize] = aggregate.value(config.aggregation);
+    }
     (g, counts)
 }
 
@@ -307,14 +308,9 @@ impl Offset<'_> {
         self.w * ((d_sta - d_mov) / (d_sta + d_mov + self.eps))
     }
 
-    /// Push this offset's `w·gap` of each of `points` (or show it is not needed).
-    fn visit(
-        &self,
-        cloud: &[[f32; 3]],
-        points: &[u32],
-        aggregates: &mut [Largest],
-        counts: &mut QueryCounts,
-    ) {
+    /// Push this offset's `w·gap` of each of `points` into its aggregate (or show it is not
+    /// needed).
+    fn visit(&self, points: &[[f32; 3]], aggregates: &mut [Largest], counts: &mut QueryCounts) {
         let (tree, keep, w) = (self.tree, self.keep, self.w);
         if tree.is_empty() {
             return;
@@ -323,18 +319,15 @@ impl Offset<'_> {
         counts.posed += pair;
         if self.identity {
             counts.skipped += pair;
-            for &i in points {
-                aggregates[i as usize].push(0.0, keep);
+            for aggregate in aggregates.iter_mut() {
+                aggregate.push(0.0, keep);
             }
             return;
         }
         let value = |d_sta: f32, d_mov: f32| self.value(d_sta, d_mov);
-        for &i in points {
-            let aggregate = &mut aggregates[i as usize];
-            let x = cloud[i as usize];
+        for (&x, aggregate) in points.iter().zip(aggregates.iter_mut()) {
             let Some(floor) = aggregate.floor(keep) else {
-                let d_mov = tree.nearest_distance_m(x);
-                let d_sta = tree.nearest_distance_m(self.static_to_target.apply(x));
+                let (d_mov, d_sta) = tree.nearest_pair_m(x, self.static_to_target.apply(x));
                 counts.exact += 2;
                 aggregate.push(value(d_sta, d_mov), keep);
                 continue;

@@ -74,6 +74,28 @@ impl CloudTree {
         self.nearest_distance_sq_below(p, f32::INFINITY).sqrt()
     }
 
+    /// The nearest distances (m) from `p` and from `q` at once, each as
+    /// [`Self::nearest_distance_m`] gives it; cheaper than two questions when the points are
+    /// close together.
+    #[must_use]
+    pub fn nearest_pair_m(&self, p: [f32; 3], q: [f32; 3]) -> (f32, f32) {
+        let Some(grid) = &self.grid else {
+            return (self.nearest_distance_m(p), self.nearest_distance_m(q));
+        };
+        let (on_p, on_q) = grid.nearest_pair_sq(p, q, MAX_RING);
+        let finish = |point: [f32; 3], answer: Result<f32, f32>| match answer {
+            Ok(sq) => sq.sqrt(),
+            Err(upper_sq) => self
+                .boxes
+                .as_ref()
+                .map_or(f32::INFINITY, |b| {
+                    b.nearest_distance_sq_below(point, upper_sq)
+                })
+                .sqrt(),
+        };
+        (finish(p, on_p), finish(q, on_q))
+    }
+
     /// An upper bound of the squared nearest distance from `p`, found cheaply (the nearest
     /// point of its grid cell); `f32::INFINITY` where there is none.
     #[must_use]
