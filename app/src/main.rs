@@ -55,6 +55,10 @@ struct SegmentArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    /// Answer every co-motion question exactly, none skipped or bounded (the same result,
+    /// slower: for benchmarks).
+    #[arg(long)]
+    every_question: bool,
 }
 
 /// Arguments of `umr augment`.
@@ -323,10 +327,12 @@ fn segment(args: SegmentArgs) -> Result<String> {
         untouched,
         force,
         json,
+        every_question,
     } = args;
     let options = commands::segment::SegmentOptions {
         config: umr_core::segmentation::TeacherConfig {
             offsets: parse_list(&offsets, "--offsets")?,
+            shortcuts: !every_question,
             ..umr_core::segmentation::TeacherConfig::default()
         },
         out,

@@ -438,8 +438,32 @@ fn segment_writes_the_layers_scores_and_protects_its_input() {
     assert_eq!(pooled["phase"], "pooled");
     assert!(pooled["object_recall"].as_f64().unwrap() > 0.5, "{json}");
     assert!(pooled["background_fpr"].as_f64().unwrap() < 0.05, "{json}");
-    assert!(json["comotion_queries"].as_u64().unwrap() > 0);
+    let posed = json["comotion_queries"].as_u64().unwrap();
+    let answers = &json["comotion_answers"];
+    let answered: u64 = ["exact", "bounded", "not_needed"]
+        .iter()
+        .map(|k| answers[k].as_u64().unwrap())
+        .sum();
+    assert!(posed > 0 && answered == posed, "{json}");
+    assert!(answers["exact"].as_u64().unwrap() < posed, "{json}");
+    // --every-question asks each one exactly and writes the same layers.
+    let every = dir.join("every.npz");
+    let output = umr(&[
+        "segment",
+        s,
+        "--out",
+        every.to_str().unwrap(),
+        "--json",
+        "--every-question",
+    ]);
+    assert!(output.status.success(), "{output:?}");
+    let every_json = json_of(&output);
+    assert_eq!(every_json["comotion_answers"]["bounded"], 0, "{every_json}");
     let segmented = read(&out);
+    let every = read(&every);
+    for layer in ["foreground", "comotion_g"] {
+        assert_eq!(segmented.layer(layer), every.layer(layer), "{layer}");
+    }
     for layer in [
         "foreground",
         "cue_mov",

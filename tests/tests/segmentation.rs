@@ -337,9 +337,14 @@ fn bounded_and_skipped_questions_leave_g_bit_for_bit_as_the_plain_computation() 
         (&scene.episode, vec![0, 20, 35, 59]),
     ] {
         let clouds = EgoClouds::new(episode);
-        for aggregation in [Aggregation::MeanOfLargest(3), Aggregation::Mean] {
+        for (aggregation, with_shortcuts) in [
+            (Aggregation::MeanOfLargest(3), true),
+            (Aggregation::MeanOfLargest(3), false),
+            (Aggregation::Mean, true),
+        ] {
             let config = TeacherConfig {
                 aggregation,
+                shortcuts: with_shortcuts,
                 ..TeacherConfig::default()
             };
             for &t in &frames {
@@ -350,13 +355,14 @@ fn bounded_and_skipped_questions_leave_g_bit_for_bit_as_the_plain_computation() 
                     .zip(&expected)
                     .filter(|(a, b)| a.to_bits() != b.to_bits())
                     .count();
-                assert_eq!(differing, 0, "{aggregation:?} frame {t}");
+                assert_eq!(differing, 0, "{aggregation:?} {with_shortcuts} frame {t}");
                 let targets = offset_targets(t, clouds.frames(), &config).len() as u64;
                 assert_eq!(counts.posed, 2 * targets * g.len() as u64);
                 // Every question is answered one way.
                 assert_eq!(counts.exact + counts.bounded + counts.skipped, counts.posed);
-                if aggregation == Aggregation::Mean {
-                    // The plain mean needs every residual (but those of Δ = I, which are 0).
+                if aggregation == Aggregation::Mean || !with_shortcuts {
+                    // The plain mean needs every residual, and without shortcuts every one is
+                    // asked (but those of Δ = I, which are 0).
                     assert_eq!(counts.bounded, 0, "frame {t}");
                 } else {
                     shortcuts += counts.bounded + counts.skipped;

@@ -55,6 +55,16 @@ fn box_distance_sq(lo: &[f32; 3], hi: &[f32; 3], p: [f32; 3]) -> f32 {
 /// none is nearer: eight independent minima, so that the loop vectorizes.
 #[inline]
 pub(crate) fn scan_min_sq(xs: &[f32], ys: &[f32], zs: &[f32], p: [f32; 3], best: f32) -> f32 {
+    if xs.len() < 8 {
+        // A grid cell holds a handful of points: no lanes to set up and fold.
+        let mut min = best;
+        for ((x, y), z) in xs.iter().zip(ys).zip(zs) {
+            let (dx, dy, dz) = (x - p[0], y - p[1], z - p[2]);
+            let d = dx * dx + dy * dy + dz * dz;
+            min = if d < min { d } else { min };
+        }
+        return min;
+    }
     let mut lanes = [best; 8];
     let chunks = xs
         .chunks_exact(8)
@@ -73,42 +83,6 @@ pub(crate) fn scan_min_sq(xs: &[f32], ys: &[f32], zs: &[f32], p: [f32; 3], best:
         min = min.min(dx * dx + dy * dy + dz * dz);
     }
     min
-}
-
-/// [`scan_min_sq`] for two query points at once (from no bound): one pass over the points.
-#[inline]
-pub(crate) fn scan_pair_min_sq(
-    xs: &[f32],
-    ys: &[f32],
-    zs: &[f32],
-    p: [f32; 3],
-    q: [f32; 3],
-) -> (f32, f32) {
-    let mut lanes_p = [f32::INFINITY; 8];
-    let mut lanes_q = [f32::INFINITY; 8];
-    let chunks = xs
-        .chunks_exact(8)
-        .zip(ys.chunks_exact(8))
-        .zip(zs.chunks_exact(8));
-    for ((x, y), z) in chunks {
-        for j in 0..8 {
-            let (dx, dy, dz) = (x[j] - p[0], y[j] - p[1], z[j] - p[2]);
-            let d = dx * dx + dy * dy + dz * dz;
-            lanes_p[j] = if d < lanes_p[j] { d } else { lanes_p[j] };
-            let (dx, dy, dz) = (x[j] - q[0], y[j] - q[1], z[j] - q[2]);
-            let d = dx * dx + dy * dy + dz * dz;
-            lanes_q[j] = if d < lanes_q[j] { d } else { lanes_q[j] };
-        }
-    }
-    let mut min_p = lanes_p.iter().copied().fold(f32::INFINITY, f32::min);
-    let mut min_q = lanes_q.iter().copied().fold(f32::INFINITY, f32::min);
-    for j in xs.len() - xs.len() % 8..xs.len() {
-        let (dx, dy, dz) = (xs[j] - p[0], ys[j] - p[1], zs[j] - p[2]);
-        min_p = min_p.min(dx * dx + dy * dy + dz * dz);
-        let (dx, dy, dz) = (xs[j] - q[0], ys[j] - q[1], zs[j] - q[2]);
-        min_q = min_q.min(dx * dx + dy * dy + dz * dz);
-    }
-    (min_p, min_q)
 }
 
 impl BoxTree {

@@ -3,7 +3,7 @@
 //! a surface that slides along itself).
 //!
 //! The cloud's bounding box is cut into cubic cells of side `h`; the points are sorted by cell
-//! (counting sort) and kept as separate x, y and z arrays, so that a cell is a contiguous run
+//! (counting sort), so that a cell is a contiguous run
 //! scanned by brute force. A query at `p` in cell `c` scans `c`, then the cells at Chebyshev
 //! ring 1, 2, … around it, skipping a cell whose box is farther than the best distance `d`
 //! found so far. After ring `r` every point left unscanned lies outside the block of cells
@@ -20,7 +20,17 @@
 //! surface holds a handful of points, and the number of cells stays within a small multiple
 //! of the number of points.
 
-use super::box_tree::{scan_min_sq, scan_pair_min_sq};
+/// The smallest squared distance from `p` to `points`, or `best` if none is nearer.
+#[inline]
+fn min_sq(points: &[[f32; 3]], p: [f32; 3], best: f32) -> f32 {
+    let mut min = best;
+    for q in points {
+        let (dx, dy, dz) = (q[0] - p[0], q[1] - p[1], q[2] - p[2]);
+        let d = dx * dx + dy * dy + dz * dz;
+        min = if d < min { d } else { min };
+    }
+    min
+}
 
 /// Rings searched before a query is left to the k-d tree.
 pub const MAX_RING: i64 = 1;
@@ -37,9 +47,8 @@ pub struct CellGrid {
     dims: [i64; 3],
     /// `starts[c]..starts[c + 1]` are the points of cell `c` (x fastest, then y, then z).
     starts: Vec<u32>,
-    xs: Vec<f32>,
-    ys: Vec<f32>,
-    zs: Vec<f32>,
+    /// The points, cell after cell.
+    points: Vec<[f32; 3]>,
 }
 
 impl CellGrid {
@@ -97,15 +106,11 @@ impl CellGrid {
             starts[c + 1] += starts[c];
         }
         let mut fill = starts.clone();
-        let mut xs = vec![0.0; points.len()];
-        let mut ys = vec![0.0; points.len()];
-        let mut zs = vec![0.0; points.len()];
+        let mut sorted = vec![[0.0; 3]; points.len()];
         for (p, &k) in points.iter().zip(&keys) {
             let slot = fill[k] as usize;
             fill[k] += 1;
-            xs[slot] = p[0];
-            ys[slot] = p[1];
-            zs[slot] = p[2];
+            sorted[slot] = *p;
         }
         Some(Self {
             origin: lo,
@@ -113,9 +118,7 @@ impl CellGrid {
             inv_cell,
             dims,
             starts,
-            xs,
-            ys,
-            zs,
+            points: sorted,
         })
     }
 
@@ -130,12 +133,7 @@ impl CellGrid {
     #[inline]
     fn scan(&self, index: usize, p: [f32; 3], best: f32) -> f32 {
         let (start, end) = (self.starts[index] as usize, self.starts[index + 1] as usize);
-        let (xs, ys, zs) = (
-            &self.xs[start..end],
-            &self.ys[start..end],
-            &self.zs[start..end],
-        );
-        scan_min_sq(xs, ys, zs, p, best)
+        min_sq(&self.points[start..end], p, best)
     }
 
     /// The cell index of `p`, or `None` outside the grid (or not finite).
@@ -271,12 +269,10 @@ impl CellGrid {
             (Some(cp), Some(cq)) if cp == cq => {
                 let index = self.linear(cp);
                 let (start, end) = (self.starts[index] as usize, self.starts[index + 1] as usize);
-                let (bp, bq) = scan_pair_min_sq(
-                    &self.xs[start..end],
-                    &self.ys[start..end],
-                    &self.zs[start..end],
-                    p,
-                    q,
+                let cell = &self.points[start..end];
+                let (bp, bq) = (
+                    min_sq(cell, p, f32::INFINITY),
+                    min_sq(cell, q, f32::INFINITY),
                 );
                 (
                     self.settle(cp, p, bp, max_ring),
@@ -318,6 +314,13 @@ impl CellGrid {
         };
         if max_ring >= 1 {
             best = self.scan_ring_one(c, p, best);
+            // The block c ± 1 reaches at least one cell beyond p's own on every side (up to
+            // rounding, which the 0.1 % covers): most answers are settled without the exact
+            // bound.
+            let settled = 0.999 * self.cell_m;
+            if best <= settled * settled {
+                return Ok(best);
+            }
             let bound = block_bound(1);
             if best <= bound * bound {
                 return Ok(best);

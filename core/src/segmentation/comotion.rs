@@ -238,6 +238,7 @@ pub fn co_motion_frame_counted(
         Aggregation::MeanOfLargest(n) => n.min(Largest::CAPACITY),
         Aggregation::Mean => 0,
     };
+    let shortcuts = config.shortcuts && keep > 0;
     // The points in an order that keeps neighbours together (so that consecutive queries
     // reuse the target's cells in cache), with their aggregates in the same order.
     let order = spatial_order(cloud);
@@ -269,6 +270,7 @@ pub fn co_motion_frame_counted(
                 w: *w,
                 eps,
                 keep,
+                shortcuts,
             };
             offset.visit(&sorted, aggregates, counts);
         }
@@ -301,6 +303,8 @@ struct Offset<'a> {
     w: f32,
     eps: f32,
     keep: usize,
+    /// Whether questions that cannot change g may be skipped or bounded.
+    shortcuts: bool,
 }
 
 impl Offset<'_> {
@@ -326,7 +330,7 @@ impl Offset<'_> {
         }
         let value = |d_sta: f32, d_mov: f32| self.value(d_sta, d_mov);
         for (&x, aggregate) in points.iter().zip(aggregates.iter_mut()) {
-            let Some(floor) = aggregate.floor(keep) else {
+            let Some(floor) = aggregate.floor(keep).filter(|_| self.shortcuts) else {
                 let (d_mov, d_sta) = tree.nearest_pair_m(x, self.static_to_target.apply(x));
                 counts.exact += 2;
                 aggregate.push(value(d_sta, d_mov), keep);

@@ -31,6 +31,11 @@ pub struct TeacherConfig {
     pub motion_softness_m: f64,
     /// How the offsets are aggregated into g.
     pub aggregation: Aggregation,
+    /// Skip or bound the co-motion questions whose answer cannot change g (with
+    /// [`Aggregation::MeanOfLargest`]; see `comotion::co_motion_frame_counted`). g is the
+    /// same bit for bit either way; `false` answers every question exactly, which only
+    /// benchmarks want.
+    pub shortcuts: bool,
     /// `e_mov = smoothstep(g_low, g_high, g)`: g below `g_low` is no evidence, above `g_high`
     /// full evidence. The midpoint 0.3 is reached by a gap of 1/3 at full weight, i.e. when the
     /// static hypothesis leaves a residual twice that of the co-moving one.
@@ -58,6 +63,7 @@ impl Default for TeacherConfig {
             motion_floor_m: 0.015,
             motion_softness_m: 0.005,
             aggregation: Aggregation::MeanOfLargest(3),
+            shortcuts: true,
             g_low: 0.15,
             g_high: 0.45,
             reach_m: 0.3,
