@@ -3,22 +3,25 @@
 //! a surface that slides along itself).
 //!
 //! The cloud's bounding box is cut into cubic cells of side `h`; the points are sorted by cell
-//! (counting sort), so that a cell is a contiguous run
-//! scanned by brute force. A query at `p` in cell `c` scans `c`, then the cells at Chebyshev
-//! ring 1, 2, … around it, skipping a cell whose box is farther than the best distance `d`
-//! found so far. After ring `r` every point left unscanned lies outside the block of cells
-//! `c ± r`, so at least
+//! (counting sort) and stored cell after cell, so that a cell is one contiguous run of a few
+//! points scanned by brute force. A query at `p` in cell `c` scans `c`, then the cells at
+//! Chebyshev ring 1, 2, … around it, skipping a cell whose box is farther than the best
+//! distance `d` found so far (in ring 1, a neighbour across a face of `c` farther than `d` is
+//! not even looked up). After ring `r` every point left unscanned lies outside the block of
+//! cells `c ± r`, so at least
 //!
 //! ```text
-//! b_r = min_a min(p_a − lo_a(c_a − r), hi_a(c_a + r) − p_a)
+//! b_r = min_a min(p_a − lo_a(c_a − r), hi_a(c_a + r) − p_a)  ≥  r·h
 //! ```
 //!
 //! away (a side of the block on the grid's edge has no points beyond it and does not count).
-//! Once `d ≤ b_r`, `d` is the exact nearest distance. A query that is not settled after
-//! [`MAX_RING`] rings, or that falls outside the grid, is left to a [`super::box_tree::BoxTree`]
-//! with the best distance seen as its starting bound. The cell side is a few times the cloud's sampling spacing, so that a cell of a sampled
-//! surface holds a handful of points, and the number of cells stays within a small multiple
-//! of the number of points.
+//! Once `d ≤ b_r`, `d` is the exact nearest distance; `d ≤ r·h` settles it without computing
+//! `b_r`. A query may carry a bound ("the distance, or the bound when no point is nearer"),
+//! which starts `d` at the bound. A query that is not settled after [`MAX_RING`] rings, or
+//! that falls outside the grid, is left to a [`super::box_tree::BoxTree`] with the best
+//! distance seen as its starting bound. The cell side is a few times the cloud's sampling
+//! spacing, so that a cell holds a handful of points (about 3 on the shared episodes), and the
+//! number of cells stays within a small multiple of the number of points.
 
 /// The smallest squared distance from `p` to `points`, or `best` if none is nearer.
 #[inline]
@@ -32,7 +35,7 @@ fn min_sq(points: &[[f32; 3]], p: [f32; 3], best: f32) -> f32 {
     min
 }
 
-/// Rings searched before a query is left to the k-d tree.
+/// Rings searched before a query is left to the box tree.
 pub const MAX_RING: i64 = 1;
 
 /// The neighbour offsets along one axis, below, own, above.

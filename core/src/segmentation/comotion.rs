@@ -17,6 +17,9 @@
 //! come from those and it sits near 0, sampling noise deciding the sign. The aggregation is
 //! made for positive evidence: a held object needs only 3 offsets of clear co-motion, so a
 //! grasp or a release inside the window does not cancel it, and `e_mov` starts at g = 0.15.
+//!
+//! Only the n largest values matter, so a residual that provably cannot reach them is bounded
+//! or not asked at all ([`co_motion_frame_counted`]); g stays bit for bit the same.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -25,13 +28,13 @@ use super::nearest::{CloudTree, spatial_order};
 use crate::episode::Episode;
 use crate::geometry::Pose;
 
-/// Every frame's cloud in its own end-effector frame, with its k-d tree (built once).
+/// Every frame's cloud in its own end-effector frame, with its search structures (built once).
 pub struct EgoClouds {
     /// `C_t = W T_{E,t}` per frame.
     pub world_from_ee: Vec<Pose>,
     /// Per frame, the N points in `E_t`.
     pub clouds: Vec<Vec<[f32; 3]>>,
-    /// Per frame, the tree of `clouds[t]`.
+    /// Per frame, the grid and box tree of `clouds[t]`.
     pub trees: Vec<CloudTree>,
 }
 
@@ -213,20 +216,28 @@ pub fn co_motion_frame(clouds: &EgoClouds, t: usize, config: &TeacherConfig) -> 
 
 /// [`co_motion_frame`], with how its questions were answered.
 ///
-/// With the mean of the n largest values, the offsets are taken in increasing order of their
-/// weight w, and a point that already holds n values, the smallest of them `v_n`, does not
-/// need every residual exactly:
+/// With the mean of the n largest values ([`TeacherConfig::shortcuts`] on), a point that
+/// already holds n values, the smallest of them `v_n` (its floor), does not need every residual
+/// exactly, because `w · gap` grows with `d_sta` and falls as `d_mov` grows:
 ///
 /// - `w · gap < w`, so an offset with `w ≤ v_n` cannot change the point's g: both questions
 ///   are skipped;
-/// - `gap` decreases as `d_mov` grows, so with `d_sta` known, `w · gap ≤ v_n` for every
-///   `d_mov ≥ D`, `D = (d_sta (1 − γ) − γ ε) / (1 + γ)`, `γ = v_n / w`: `d_mov` is asked
-///   only below D, which settles most far questions at once.
+/// - with an upper bound `s ≥ d_sta`, `w · gap ≤ v_n` for every `d_mov ≥ D`,
+///   `D = (s (1 − γ) − γ ε) / (1 + γ)`, `γ = v_n / w`: `d_mov` is asked only below D, and
+///   `d_sta` exactly only when a `d_mov` below D is found. The bound `s` is the nearest point of
+///   the cell `Δ⁻¹ x` falls in (one cell scan); where that cell is empty, `d_sta` is asked
+///   exactly and is its own bound.
 ///
 /// Each shortcut is taken only where the value it would have pushed is, in the same `f32`
-/// arithmetic, at most `v_n`, so g is bit for bit what the plain computation gives. For a
-/// world-static point the first offsets, the ones the end-effector hardly moves over, give
-/// values near 0, and the far `d_mov` of the offsets it moves over are then bounded.
+/// arithmetic, at most `v_n` (the bound is widened by 10⁻⁵ so that rounding never spoils it),
+/// so g is bit for bit what the plain computation gives; a test checks it. The offsets are
+/// visited in an order that raises floors early: the n of least motion first, for all points
+/// (a world-static point gets its largest values, near 0, from them, and the far `d_mov` of
+/// the offsets that move are then bounded at a few millimetres), then the rest from the most
+/// motion down (a point riding with the end-effector gets its largest values from the first
+/// of those, and the offsets left with `w ≤ v_n` are skipped). On the shared 222 × 8192
+/// episode 37 % of the 41.6 M questions are answered exactly, 33 % below a bound and 30 % not
+/// asked.
 #[must_use]
 pub fn co_motion_frame_counted(
     clouds: &EgoClouds,

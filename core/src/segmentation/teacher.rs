@@ -1,5 +1,5 @@
 //! The motion-aware segmentation teacher, end to end: clouds in their end-effector frames with
-//! one k-d tree each, g for every frame (eq. 7; frames in parallel natively, or a few at a time
+//! one set of search structures each, g for every frame (eq. 7; frames in parallel natively, or a few at a time
 //! through [`TeacherRun::step`] so that a browser page stays responsive), then the cues and the
 //! fused foreground q (eq. 8), written back as per-point layers.
 
