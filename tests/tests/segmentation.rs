@@ -204,6 +204,45 @@ fn grid_box_tree_and_cloud_tree_equal_brute_force_near_and_far() {
 }
 
 #[test]
+fn residuals_equal_a_kiddo_k_d_tree_on_a_real_episode() {
+    // The real sample demonstration: every point of a frame against its clouds a few frames
+    // on, as it rides with the end-effector and as if it stayed put (the teacher's two
+    // questions, near and far), answered by the teacher's structures and by kiddo.
+    use kiddo::{ImmutableKdTree, SquaredEuclidean};
+    let sample = umr_core::episode::npz::read_npz_file(&umr_tests::sample_path()).unwrap();
+    let clouds = EgoClouds::new(&sample);
+    let mut far = 0;
+    for (t, target) in [(20, 28), (80, 79), (120, 136), (200, 169)] {
+        let kd = ImmutableKdTree::<f32, 3>::new_from_slice(&clouds.clouds[target]).unwrap();
+        let tree = &clouds.trees[target];
+        for point in 0..clouds.clouds[t].len() {
+            let (d_mov, d_sta) = residuals(&clouds, t, target, point);
+            let x = clouds.clouds[t][point];
+            let delta = clouds.world_from_ee[t].inverse() * clouds.world_from_ee[target];
+            let p = nalgebra::Point3::new(f64::from(x[0]), f64::from(x[1]), f64::from(x[2]));
+            let moved = delta.inverse() * p;
+            for (q, ours) in [(x, d_mov), (moved.coords.cast::<f32>().into(), d_sta)] {
+                let q: [f32; 3] = q;
+                let theirs = kd
+                    .query(&q)
+                    .nearest_one::<SquaredEuclidean<f32>>()
+                    .execute()
+                    .distance
+                    .sqrt();
+                assert!(
+                    (ours - theirs).abs() <= 1e-5 * (1.0 + theirs),
+                    "{t}->{target}"
+                );
+                assert!((tree.nearest_distance_m(q) - theirs).abs() <= 1e-6 * (1.0 + theirs));
+                far += usize::from(theirs > 0.02);
+            }
+        }
+    }
+    // Far questions were among them.
+    assert!(far > 100, "{far}");
+}
+
+#[test]
 fn co_moving_and_static_residuals_equal_brute_force() {
     let episode = scenes::attached_and_static_blobs(12, 60, 0.01, 3);
     let clouds = EgoClouds::new(&episode);
