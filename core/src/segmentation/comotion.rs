@@ -353,51 +353,48 @@ impl Offset<'_> {
                 continue;
             }
             let x_static = self.static_to_target.apply(x);
-            // First with an upper bound of d_sta from its own cell (w·gap grows with d_sta,
-            // so the bound on d_mov it gives holds for the exact d_sta too).
+            // The bound on d_mov from an upper bound of d_sta (w·gap grows with d_sta, so it
+            // holds for the exact d_sta too): first the nearest point of its own cell, then,
+            // where that cell is empty or the bound is unsafe, the exact d_sta.
+            let mut d_sta = None;
             let s_upper = tree.nearest_upper_sq(x_static).sqrt();
-            if s_upper.is_finite() {
-                match mov_bound_sq(s_upper, w, floor, self.eps, &value) {
-                    MovBound::Skip => {
-                        counts.skipped += 2;
-                        aggregate.skip();
-                        continue;
-                    }
-                    MovBound::Below(bound_sq) => {
-                        counts.bounded += 1;
-                        let d_sq = tree.nearest_distance_sq_below(x, bound_sq);
-                        if d_sq < bound_sq {
-                            counts.exact += 1;
-                            let d_sta = tree.nearest_distance_m(x_static);
-                            aggregate.push(value(d_sta, d_sq.sqrt()), keep);
-                        } else {
-                            counts.skipped += 1;
-                            aggregate.skip();
-                        }
-                        continue;
-                    }
-                    MovBound::None => {}
-                }
+            let mut bound = if s_upper.is_finite() {
+                mov_bound_sq(s_upper, w, floor, self.eps, &value)
+            } else {
+                MovBound::None
+            };
+            if matches!(bound, MovBound::None) {
+                let exact = tree.nearest_distance_m(x_static);
+                counts.exact += 1;
+                d_sta = Some(exact);
+                bound = mov_bound_sq(exact, w, floor, self.eps, &value);
             }
-            let d_sta = tree.nearest_distance_m(x_static);
-            counts.exact += 1;
-            match mov_bound_sq(d_sta, w, floor, self.eps, &value) {
+            let sta_unasked = u64::from(d_sta.is_none());
+            let mut exact_sta = |counts: &mut QueryCounts| {
+                *d_sta.get_or_insert_with(|| {
+                    counts.exact += 1;
+                    tree.nearest_distance_m(x_static)
+                })
+            };
+            match bound {
                 MovBound::Skip => {
-                    counts.skipped += 1;
+                    counts.skipped += 1 + sta_unasked;
                     aggregate.skip();
                 }
                 MovBound::Below(bound_sq) => {
                     counts.bounded += 1;
                     let d_sq = tree.nearest_distance_sq_below(x, bound_sq);
                     if d_sq < bound_sq {
-                        aggregate.push(value(d_sta, d_sq.sqrt()), keep);
+                        aggregate.push(value(exact_sta(counts), d_sq.sqrt()), keep);
                     } else {
+                        counts.skipped += sta_unasked;
                         aggregate.skip();
                     }
                 }
                 MovBound::None => {
                     counts.exact += 1;
-                    aggregate.push(value(d_sta, tree.nearest_distance_m(x)), keep);
+                    let d_mov = tree.nearest_distance_m(x);
+                    aggregate.push(value(exact_sta(counts), d_mov), keep);
                 }
             }
         }
