@@ -10,15 +10,11 @@ cd "$(dirname "$0")/.."
 shared="${UMR_SHARED_DIR:-$(pwd)/../shared}"
 file="$shared/data/robosuite_lift/lift_s0_e00.npz"
 [ -f "$file" ] || { echo "missing $file (set UMR_SHARED_DIR)" >&2; exit 1; }
-venv=target/bench-venv-scipy
-if [ ! -x "$venv/bin/python" ]; then
-    python3 -m venv "$venv"
-    "$venv/bin/pip" install --quiet numpy scipy
-fi
-"$venv/bin/python" -c "import numpy, scipy; print('numpy', numpy.__version__, 'scipy', scipy.__version__)"
+python="$(scripts/python-env.sh)"
+"$python" -c "import numpy, scipy; print('numpy', numpy.__version__, 'scipy', scipy.__version__)"
 work=target/bench/segmentation
 mkdir -p "$work"
-"$venv/bin/python" bench/make_density_variants.py "$file" "$work"
+"$python" bench/make_density_variants.py "$file" "$work"
 cargo build --release --quiet --bin umr
 for input in "$work/n4096.npz" "$file" "$work/n16384.npz" "$work/n32768.npz"; do
     echo "== $(basename "$input")"
@@ -28,5 +24,5 @@ for input in "$work/n4096.npz" "$file" "$work/n16384.npz" "$work/n32768.npz"; do
     echo -n "every question: "
     ./target/release/umr segment "$input" --out "$work/every.npz" --force --every-question \
         2>/dev/null
-    "$venv/bin/python" bench/comotion_scipy.py "$input" --compare "$work/segmented.npz"
+    "$python" bench/comotion_scipy.py "$input" --compare "$work/segmented.npz"
 done

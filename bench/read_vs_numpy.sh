@@ -7,11 +7,7 @@ cd "$(dirname "$0")/.."
 shared="${UMR_SHARED_DIR:-$(pwd)/../shared}"
 file="$shared/data/robosuite_lift/lift_s0_e00.npz"
 [ -f "$file" ] || { echo "missing $file (set UMR_SHARED_DIR)" >&2; exit 1; }
-venv=target/bench-venv
-if [ ! -x "$venv/bin/python" ]; then
-    python3 -m venv "$venv"
-    "$venv/bin/pip" install --quiet numpy
-fi
+python="$(scripts/python-env.sh)"
 mkdir -p target/bench
 stored="$(pwd)/target/bench/lift_s0_e00.stored.npz"
 cargo run --release --quiet --bin umr -- convert "$file" "$stored" --compression stored --force >/dev/null
@@ -20,5 +16,5 @@ UMR_SHARED_DIR="$shared" UMR_BENCH_STORED="$stored" \
     cargo bench -p umr_core --bench episode_read -- --noplot --discard-baseline 2>&1 \
     | awk '/^episode_read\//{name=$1} /^ +time:/ && name {print name, $0; name=""}'
 echo "== numpy =="
-"$venv/bin/python" bench/numpy_load.py "$file" 20
-"$venv/bin/python" bench/numpy_load.py "$stored" 20
+"$python" bench/numpy_load.py "$file" 20
+"$python" bench/numpy_load.py "$stored" 20

@@ -29,13 +29,10 @@ if [ "${#packages[@]}" -gt 0 ] && command -v apt-get >/dev/null 2>&1; then
     DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${packages[@]}" >/dev/null
 fi
 
-# The shared demonstrations: $UMR_SHARED_DIR, else <workspace>/../shared.
-if [ -z "${UMR_SHARED_DIR:-}" ] && [ ! -d ../shared/data ]; then
-    for candidate in /work/shared; do
-        if [ -d "$candidate/data" ]; then export UMR_SHARED_DIR="$candidate"; fi
-    done
-fi
-echo "shared data: ${UMR_SHARED_DIR:-$(cd .. && pwd)/shared}"
+# The one Python environment of the tests and benchmarks (.venv, scripts/requirements.txt).
+UMR_PYTHON="$(scripts/python-env.sh)"
+export UMR_PYTHON
+echo "python: $UMR_PYTHON ($("$UMR_PYTHON" --version))"
 
 step "cargo fmt --check"
 cargo fmt --all -- --check
@@ -52,12 +49,12 @@ cargo check -p umr_core --target wasm32-unknown-unknown --locked
 step "tests (unit, integration, doc)"
 cargo test --workspace --locked
 
-step "browser build (web/build.sh: wasm-bindgen-cli at the Cargo.lock version, wasm-opt)"
+step "browser build with the test hooks (web/build.sh: wasm-bindgen-cli at the Cargo.lock version, wasm-opt)"
 site="$PWD/target/site"
-web/build.sh "$site"
+web/build.sh --test-hooks "$site"
 
-step "browser test (headless Chromium through chromedriver)"
+step "tests that need the site or the venv (headless Chromium, numpy)"
 # --workspace keeps the feature set of the test step above, so nothing is rebuilt.
-UMR_WEB_DIST="$site" cargo test --workspace --test browser --locked -- --ignored --nocapture
+UMR_WEB_DIST="$site" cargo test --workspace --locked -- --ignored --nocapture
 
 step "all checks passed"

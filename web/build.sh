@@ -2,10 +2,18 @@
 # Build the browser version of UMR Studio as a static site in OUT_DIR (default: dist/):
 #   index.html, umr_web.js (wasm-bindgen's glue), umr_web_bg.wasm and the bundled sample.
 # Serve it with any static file server, e.g. `python3 -m http.server -d dist`.
+# Usage: web/build.sh [--test-hooks] [OUT_DIR]
+#   --test-hooks  adds the hooks only the browser test uses (WebHandle.debug_panic); the
+#                 published site is built without it.
 # Installs what it needs when missing: the wasm32 target and wasm-bindgen-cli at the exact
 # version of wasm-bindgen in Cargo.lock. Runs wasm-opt (Debian's binaryen) when present.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
+features=()
+if [ "${1:-}" = "--test-hooks" ]; then
+    features=(--features test-hooks)
+    shift
+fi
 out="${1:-$root/dist}"
 mkdir -p "$out"
 out="$(cd "$out" && pwd)"
@@ -26,7 +34,7 @@ if [ "$(wasm-bindgen --version 2>/dev/null || true)" != "wasm-bindgen $version" 
     cargo install wasm-bindgen-cli --version "$version"
 fi
 
-cargo build -p umr_web --target wasm32-unknown-unknown --profile web --locked
+cargo build -p umr_web --target wasm32-unknown-unknown --profile web --locked "${features[@]}"
 wasm="$root/target/wasm32-unknown-unknown/web/umr_web.wasm"
 
 stage="$(mktemp -d "$out/.build.XXXXXX")"

@@ -1,5 +1,10 @@
-//! The errors of the application library.
+//! The errors of the application library: typed, carrying the core's errors (with the file
+//! they concern) rather than their text, so that each is rendered once, as one line, by the
+//! binary or the viewer.
 
+use umr_core::des::{DesError, ExportError};
+use umr_core::error::InFile;
+use umr_core::segmentation::SegmentationError;
 use umr_core::{EpisodeError, GeometryError};
 
 /// Something a command could not do; the message names the file, frame or value.
@@ -9,16 +14,28 @@ pub enum AppError {
     #[error(transparent)]
     Episode(#[from] EpisodeError),
     /// A UMR chunk could not be computed for the requested frame.
-    #[error("{file}: {error}")]
-    Geometry {
-        /// The episode file.
-        file: String,
-        /// What was wrong.
-        error: GeometryError,
-    },
+    #[error(transparent)]
+    Geometry(#[from] InFile<GeometryError>),
+    /// The Data-Efficient Strategy could not analyse or edit the episode.
+    #[error(transparent)]
+    Des(#[from] InFile<DesError>),
+    /// Writing an augmentation run failed.
+    #[error(transparent)]
+    Export(#[from] ExportError),
+    /// The segmentation teacher did not finish.
+    #[error(transparent)]
+    Segmentation(#[from] InFile<SegmentationError>),
     /// The output file exists and `--force` was not given.
     #[error("{0}: the output file exists (pass --force to replace it)")]
     OutputExists(String),
+    /// The output path is a file the command reads.
+    #[error("{output}: refusing to overwrite the source demonstration {input}")]
+    WouldOverwriteSource {
+        /// The output path.
+        output: String,
+        /// The input it resolves to.
+        input: String,
+    },
     /// A command-line value is invalid.
     #[error("{0}")]
     InvalidArgument(String),

@@ -4,8 +4,12 @@
 //! `main.rs` and `umr_web` stay thin wrappers.
 
 #[cfg(not(target_arch = "wasm32"))]
+pub mod cli;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod commands;
 pub mod error;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod progress;
 pub mod render;
 pub mod sample;
 pub mod viewer;

@@ -26,7 +26,7 @@ fn umr(args: &[&str]) -> Output {
 }
 
 fn sample() -> PathBuf {
-    umr_app::sample::sample_path()
+    umr_app::sample::sample_path().unwrap()
 }
 
 fn json_of(output: &Output) -> Value {
@@ -52,10 +52,12 @@ fn assert_one_line_error(output: &Output, needle: &str) {
     );
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("umr_cli_{name}_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A temporary directory of the test's own, removed when it is dropped.
+fn temp_dir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("umr_cli_{name}_"))
+        .tempdir()
+        .unwrap()
 }
 
 #[test]
@@ -144,14 +146,14 @@ fn bad_input_exits_non_zero_with_one_line() {
         "horizon",
     );
     assert_one_line_error(&umr(&["info", "/nonexistent/x.npz"]), "/nonexistent/x.npz");
-    let dir = temp_dir("bad");
+    let tmp = temp_dir("bad");
+    let dir = tmp.path();
     let junk = dir.join("junk.npz");
     std::fs::write(&junk, b"not a zip at all").unwrap();
     assert_one_line_error(
         &umr(&["info", junk.to_str().unwrap(), "--json"]),
         "junk.npz",
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 fn read(path: &Path) -> umr_core::episode::Episode {
@@ -160,7 +162,8 @@ fn read(path: &Path) -> umr_core::episode::Episode {
 
 #[test]
 fn convert_round_trips_and_protects_its_input() {
-    let dir = temp_dir("convert");
+    let tmp = temp_dir("convert");
+    let dir = tmp.path();
     let sample = sample();
     let stored = dir.join("stored.npz");
     let back = dir.join("back.npz");
@@ -218,7 +221,6 @@ fn convert_round_trips_and_protects_its_input() {
     assert_eq!(small_episode.points_per_frame(), 100);
     let labels = small_episode.layer("labels").unwrap();
     assert_eq!(labels.array.shape, vec![222, 100]);
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 fn decode_png(path: &Path) -> (u32, u32, Vec<u8>) {
@@ -239,7 +241,8 @@ fn render_draws_the_end_effector_marker_and_the_cube_where_they_project() {
     };
     use umr_app::render::scene::{ColorMode, EE_MARKER_COLOR, OverlayOptions};
 
-    let dir = temp_dir("render");
+    let tmp = temp_dir("render");
+    let dir = tmp.path();
     let sample = sample();
     let out = dir.join("frame.png");
     let frame = 30;
@@ -330,36 +333,32 @@ fn render_draws_the_end_effector_marker_and_the_cube_where_they_project() {
         "only {hits} of {} cube points show cube colours {cube_rgb:?}",
         cube.len()
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn render_rejects_bad_requests_with_one_line() {
     let sample = sample();
     let s = sample.to_str().unwrap();
+    let tmp = temp_dir("render_bad");
+    let never = tmp.path().join("never.png");
+    let never = never.to_str().unwrap();
     assert_one_line_error(
-        &umr(&["render", s, "--frame", "999", "--out", "/tmp/never.png"]),
+        &umr(&["render", s, "--frame", "999", "--out", never]),
         "frame 999 is out of range",
     );
     assert_one_line_error(
         &umr(&[
-            "render",
-            s,
-            "--frame",
-            "1",
-            "--size",
-            "0x10",
-            "--out",
-            "/tmp/never.png",
+            "render", s, "--frame", "1", "--size", "0x10", "--out", never,
         ]),
         "--size",
     );
-    assert!(!Path::new("/tmp/never.png").exists());
+    assert!(!Path::new(never).exists());
 }
 
 #[test]
 fn ego_view_keeps_the_end_effector_in_place_while_the_world_moves() {
-    let dir = temp_dir("ego");
+    let tmp = temp_dir("ego");
+    let dir = tmp.path();
     let sample = sample();
     let mut images = Vec::new();
     for frame in ["40", "120"] {
@@ -403,12 +402,12 @@ fn ego_view_keeps_the_end_effector_in_place_while_the_world_moves() {
         .filter(|(a, b)| a != b)
         .count();
     assert!(differing > 1000, "only {differing} pixels differ");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn segment_writes_the_layers_scores_and_protects_its_input() {
-    let dir = temp_dir("segment");
+    let tmp = temp_dir("segment");
+    let dir = tmp.path();
     let subset = dir.join("subset.npz");
     // A smaller copy keeps the test quick: 1024 points per frame, labels kept.
     let output = umr(&[
@@ -499,7 +498,8 @@ fn segment_writes_the_layers_scores_and_protects_its_input() {
 
 #[test]
 fn augment_writes_episodes_and_des_json_and_protects_its_input() {
-    let dir = temp_dir("augment");
+    let tmp = temp_dir("augment");
+    let dir = tmp.path();
     let subset = dir.join("subset.npz");
     // A copy of the sample (4096 points, with labels), so the source is the test's own.
     std::fs::copy(sample(), &subset).unwrap();
@@ -555,12 +555,12 @@ fn augment_writes_episodes_and_des_json_and_protects_its_input() {
         &umr(&["augment", s, "--out", o, "--yaw-rad=-1", "--force"]),
         "--yaw-rad",
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn augment_interrupted_by_ctrl_c_leaves_only_complete_files() {
-    let dir = temp_dir("augment_interrupt");
+    let tmp = temp_dir("augment_interrupt");
+    let dir = tmp.path();
     let source = dir.join("source.npz");
     std::fs::copy(sample(), &source).unwrap();
     let out = dir.join("des");
@@ -611,12 +611,12 @@ fn augment_interrupted_by_ctrl_c_leaves_only_complete_files() {
     for name in &listed {
         read(&out.join(name));
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn augment_runs_the_teacher_when_the_file_has_no_foreground_or_labels() {
-    let dir = temp_dir("augment_teacher");
+    let tmp = temp_dir("augment_teacher");
+    let dir = tmp.path();
     // The sample without its labels layer, at 2048 points per frame to keep the teacher quick.
     let sample = read(&sample());
     let indices: Vec<usize> = (0..sample.points_per_frame()).step_by(2).collect();
@@ -646,5 +646,4 @@ fn augment_runs_the_teacher_when_the_file_has_no_foreground_or_labels() {
     assert_ne!(edited.points(), bare.points());
     // The source is left as it was: no layer added to it.
     assert!(read(&source).layer("foreground").is_none());
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -18,7 +18,7 @@ use umr_app::viewer::{ViewerApp, ViewerState};
 
 fn harness() -> Harness<'static, ViewerApp> {
     let mut state = ViewerState::default();
-    assert!(state.open_path(&umr_app::sample::sample_path()));
+    assert!(state.open_path(&umr_app::sample::sample_path().unwrap()));
     Harness::builder()
         .with_size([1200.0, 800.0])
         .build_ui_state(
@@ -31,27 +31,27 @@ fn harness() -> Harness<'static, ViewerApp> {
 fn stepping_frames_with_keys_and_buttons() {
     let mut harness = harness();
     harness.run();
-    assert_eq!(harness.state().state.frame, 0);
+    assert_eq!(harness.state().state().frame(), 0);
     harness.key_press(egui::Key::ArrowRight);
     harness.run();
     harness.key_press(egui::Key::ArrowRight);
     harness.run();
-    assert_eq!(harness.state().state.frame, 2);
+    assert_eq!(harness.state().state().frame(), 2);
     harness.get_by_label(">").click();
     harness.run();
-    assert_eq!(harness.state().state.frame, 3);
+    assert_eq!(harness.state().state().frame(), 3);
     harness.key_press(egui::Key::ArrowLeft);
     harness.run();
-    assert_eq!(harness.state().state.frame, 2);
+    assert_eq!(harness.state().state().frame(), 2);
     // The chunk follows the frame, and its residual is shown.
-    assert_eq!(harness.state().state.chunk.as_ref().unwrap().frame, 2);
+    assert_eq!(harness.state().state().chunk().unwrap().frame, 2);
     harness.get_by_label_contains("conjugation residual");
     // Stepping back past frame 0 stays at 0.
     for _ in 0..5 {
         harness.key_press(egui::Key::ArrowLeft);
         harness.run();
     }
-    assert_eq!(harness.state().state.frame, 0);
+    assert_eq!(harness.state().state().frame(), 0);
 }
 
 #[test]
@@ -60,19 +60,19 @@ fn frame_switch_and_playback() {
     harness.run();
     harness.get_by_label("Ego frame E_t (else world W)").click();
     harness.run();
-    assert_eq!(harness.state().state.view, ViewFrame::Ego);
+    assert_eq!(harness.state().state().view(), ViewFrame::Ego);
     harness.get_by_label("Ego frame E_t (else world W)").click();
     harness.run();
-    assert_eq!(harness.state().state.view, ViewFrame::World);
+    assert_eq!(harness.state().state().view(), ViewFrame::World);
     harness.get_by_label("Play").click();
     harness.run_steps(1);
-    assert!(harness.state().state.playing);
+    assert!(harness.state().state().playing());
     // Playback follows the recorded timestamps: 0.5 s at 20 Hz is 10 frames.
-    harness.state_mut().state.tick(0.5);
-    assert_eq!(harness.state().state.frame, 10);
+    harness.state_mut().state_mut().tick(0.5);
+    assert_eq!(harness.state().state().frame(), 10);
     harness.key_press(egui::Key::Space);
     harness.run_steps(1);
-    assert!(!harness.state().state.playing);
+    assert!(!harness.state().state().playing());
 }
 
 #[test]
@@ -81,31 +81,36 @@ fn files_from_the_inbox_open_in_the_next_frame_and_bad_ones_keep_the_episode() {
     let mut harness = harness();
     harness.run();
     let inbox = harness.state().inbox();
-    let sample = std::fs::read(umr_app::sample::sample_path()).unwrap();
+    let sample = std::fs::read(umr_app::sample::sample_path().unwrap()).unwrap();
     let mut damaged = sample.clone();
     let middle = damaged.len() / 2;
     for byte in &mut damaged[middle..middle + 64] {
         *byte ^= 0x5a;
     }
-    harness.state_mut().state.set_frame(7);
+    harness.state_mut().state_mut().set_frame(7);
     inbox.push("damaged.npz", Ok(damaged));
     harness.run();
-    let state = &harness.state().state;
-    assert!(state.error.as_deref().unwrap().starts_with("damaged.npz: "));
-    assert_eq!((state.frames(), state.frame), (222, 7));
+    let state = harness.state().state();
+    assert!(state.error().unwrap().starts_with("damaged.npz: "));
+    assert_eq!((state.frames(), state.frame()), (222, 7));
     harness.get_by_label_contains("damaged.npz");
-    inbox.push("unreadable.npz", Err("permission denied".into()));
+    inbox.push(
+        "unreadable.npz",
+        Err(umr_app::viewer::inbox::ReadError(
+            "permission denied".into(),
+        )),
+    );
     harness.run();
     assert_eq!(
-        harness.state().state.error.as_deref(),
+        harness.state().state().error(),
         Some("unreadable.npz: cannot read the file: permission denied")
     );
     // A good file opens at frame 0 and clears the error.
     inbox.push("again.npz", Ok(sample));
     harness.run();
-    let state = &harness.state().state;
-    assert_eq!((state.source.as_str(), state.frame), ("again.npz", 0));
-    assert!(state.error.is_none());
+    let state = harness.state().state();
+    assert_eq!((state.source(), state.frame()), ("again.npz", 0));
+    assert!(state.error().is_none());
     // Without a GPU the 3D view draws nothing, and says so.
     assert!(harness.state().last_render().is_none());
     assert!(
@@ -120,28 +125,27 @@ fn files_from_the_inbox_open_in_the_next_frame_and_bad_ones_keep_the_episode() {
 fn a_bad_file_shows_an_error_and_keeps_the_episode() {
     let mut harness = harness();
     harness.run();
-    harness.state_mut().state.set_frame(5);
+    harness.state_mut().state_mut().set_frame(5);
     assert!(
         !harness
             .state_mut()
-            .state
+            .state_mut()
             .open_path(std::path::Path::new("/nonexistent/broken.npz"))
     );
     harness.run();
     harness.get_by_label_contains("/nonexistent/broken.npz");
-    assert_eq!(harness.state().state.frames(), 222);
-    assert_eq!(harness.state().state.frame, 5);
+    assert_eq!(harness.state().state().frames(), 222);
+    assert_eq!(harness.state().state().frame(), 5);
     harness.get_by_label("Dismiss").click();
     harness.run();
-    assert!(harness.state().state.error.is_none());
+    assert!(harness.state().state().error().is_none());
     // The horizon slider's value reaches the chunk.
-    harness.state_mut().state.set_horizon(8);
+    harness.state_mut().state_mut().set_horizon(8);
     assert_eq!(
         harness
             .state()
-            .state
-            .chunk
-            .as_ref()
+            .state()
+            .chunk()
             .unwrap()
             .ego_trajectory
             .len(),
@@ -152,13 +156,14 @@ fn a_bad_file_shows_an_error_and_keeps_the_episode() {
 #[test]
 fn hovering_picks_the_point_under_the_pointer() {
     use umr_app::render::camera::project_to_pixel;
-    use umr_app::viewer::view3d::{pick_point, view_clip_from_world};
+    use umr_app::viewer::picking::pick_point;
+    use umr_app::viewer::view3d::view_clip_from_world;
     let mut state = ViewerState::default();
-    assert!(state.open_path(&umr_app::sample::sample_path()));
+    assert!(state.open_path(&umr_app::sample::sample_path().unwrap()));
     state.set_frame(50);
     let size = [800, 600];
     let clip = view_clip_from_world(&state, size);
-    let episode = state.episode.clone().unwrap();
+    let episode = state.episode().cloned().unwrap();
     let target = episode.frame_points(50)[123];
     let world = nalgebra::Point3::new(
         f64::from(target[0]),
@@ -182,9 +187,9 @@ fn hovering_picks_the_point_under_the_pointer() {
 fn world_flow_ghosts_land_on_the_recorded_future_of_a_held_object() {
     use umr_app::render::scene::{FLOW_COLOR, FUTURE_COLOR, OverlayOptions, overlay};
     let mut state = ViewerState::default();
-    assert!(state.open_path(&umr_app::sample::sample_path()));
+    assert!(state.open_path(&umr_app::sample::sample_path().unwrap()));
     // The frame inside a grasp where the end-effector travels furthest over k = 16.
-    let episode = state.episode.clone().unwrap();
+    let episode = state.episode().cloned().unwrap();
     let (g, poses) = (episode.gripper(), episode.world_from_ee());
     let frame = (0..episode.frames() - 16)
         .filter(|&t| g[t] >= 0.5 && g[t + 16] >= 0.5)
@@ -195,7 +200,7 @@ fn world_flow_ghosts_land_on_the_recorded_future_of_a_held_object() {
         })
         .unwrap();
     state.set_frame(frame);
-    let chunk = state.chunk.clone().unwrap();
+    let chunk = state.chunk().cloned().unwrap();
     let options = OverlayOptions {
         ghost_ks: vec![16],
         foreground_radius_m: 0.1,
@@ -219,7 +224,7 @@ fn world_flow_ghosts_land_on_the_recorded_future_of_a_held_object() {
     let future = centroid(FUTURE_COLOR);
     let start: nalgebra::Vector3<f64> = {
         let pts = episode.frame_points(frame);
-        let fg = umr_app::render::scene::foreground_indices(&episode, frame, 0.1);
+        let fg = umr_core::episode::foreground::flow_points(&episode, frame, 0.1);
         fg.iter().fold(nalgebra::Vector3::zeros(), |a, &i| {
             a + nalgebra::Vector3::new(
                 f64::from(pts[i][0]),
@@ -244,7 +249,7 @@ fn layer_colouring_offers_the_labels_layer_and_a_threshold() {
     harness.get_by_label("Layer").click();
     harness.run();
     assert_eq!(
-        harness.state().state.color_mode,
+        harness.state().state().color_mode(),
         umr_app::render::scene::ColorMode::Layer
     );
     assert!(
@@ -254,23 +259,24 @@ fn layer_colouring_offers_the_labels_layer_and_a_threshold() {
             .is_some()
     );
     harness.get_by_label("layer");
-    let state = &harness.state().state;
-    let episode = state.episode.as_ref().unwrap();
-    let layer = umr_app::render::scene::coloring_layer(episode, &state.layer_coloring).unwrap();
+    let state = harness.state().state();
+    let episode = state.episode().unwrap();
+    let layer = umr_app::render::scene::coloring_layer(episode, state.layer_coloring()).unwrap();
     assert_eq!(layer.name, "labels");
 }
 
 #[test]
 fn hovering_a_triad_picks_the_ego_trajectory_pose() {
     use umr_app::render::camera::project_to_pixel;
-    use umr_app::viewer::view3d::{pick_triad, view_clip_from_world};
+    use umr_app::viewer::picking::pick_triad;
+    use umr_app::viewer::view3d::view_clip_from_world;
     let mut state = ViewerState::default();
-    assert!(state.open_path(&umr_app::sample::sample_path()));
+    assert!(state.open_path(&umr_app::sample::sample_path().unwrap()));
     state.set_frame(60);
-    state.recording_camera = false;
+    state.set_recording_camera(false);
     let size = [800, 600];
     let clip = view_clip_from_world(&state, size);
-    let chunk = state.chunk.clone().unwrap();
+    let chunk = state.chunk().cloned().unwrap();
     let c = chunk.world_from_ee;
     let (col, row) =
         project_to_pixel(&clip, &(c * nalgebra::Point3::origin()), size[0], size[1]).unwrap();
@@ -291,7 +297,7 @@ fn hovering_a_triad_picks_the_ego_trajectory_pose() {
 fn computing_the_foreground_adds_the_layers_and_colours_by_q() {
     let mut harness = harness();
     harness.run();
-    harness.state_mut().state.set_frame(30);
+    harness.state_mut().state_mut().set_frame(30);
     harness.get_by_label("Compute foreground").click();
     let started = std::time::Instant::now();
     loop {
@@ -306,19 +312,19 @@ fn computing_the_foreground_adds_the_layers_and_colours_by_q() {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     harness.run();
-    let state = &harness.state().state;
-    let episode = state.episode.as_ref().unwrap();
+    let state = harness.state().state();
+    let episode = state.episode().unwrap();
     for layer in ["foreground", "cue_mov", "cue_app", "cue_con", "cue_sweep"] {
         assert!(episode.layer(layer).is_some(), "no {layer} layer");
     }
     // The view stays where it was and now colours by q.
-    assert_eq!(state.frame, 30);
-    assert_eq!(state.color_mode, umr_app::render::scene::ColorMode::Layer);
-    assert_eq!(state.layer_coloring.name.as_deref(), Some("foreground"));
+    assert_eq!(state.frame(), 30);
+    assert_eq!(state.color_mode(), umr_app::render::scene::ColorMode::Layer);
+    assert_eq!(state.layer_coloring().name.as_deref(), Some("foreground"));
     harness.get_by_label_contains("foreground computed");
     harness.get_by_label("foreground only").click();
     harness.run();
-    assert!(harness.state().state.layer_coloring.foreground_only);
+    assert!(harness.state().state().layer_coloring().foreground_only);
 }
 
 #[test]
@@ -340,9 +346,8 @@ fn a_running_segmentation_can_be_cancelled() {
     assert!(
         harness
             .state()
-            .state
-            .episode
-            .as_ref()
+            .state()
+            .episode()
             .unwrap()
             .layer("cue_mov")
             .is_none()
@@ -353,26 +358,26 @@ fn a_running_segmentation_can_be_cancelled() {
 fn des_panel_analyses_samples_previews_and_goes_back_to_the_source() {
     let mut harness = harness();
     harness.run();
-    let source = harness.state().state.episode.clone().unwrap();
+    let source = harness.state().state().episode().cloned().unwrap();
     harness.get_by_label("Analyse scene").click();
     harness.run();
     harness.get_by_label_contains("1 object(s)");
-    harness.get_by_label_contains("grasp [");
-    assert!(!harness.state().des_panel.stages().is_empty());
+    harness.get_by_label_contains("grasp[");
+    assert!(!harness.state().des_panel().stages().is_empty());
     harness.get_by_label("Sample").click();
     harness.run();
     // The 3D view now shows the edited episode: moved points and end-effector poses, the
     // same frames; the chunk follows the edited poses.
-    let edited = harness.state().state.episode.clone().unwrap();
-    assert!(harness.state().des_panel.showing_edited());
+    let edited = harness.state().state().episode().cloned().unwrap();
+    assert!(harness.state().des_panel().showing_edited());
     assert_eq!(edited.frames(), source.frames());
     assert_ne!(edited.points(), source.points());
     assert_ne!(edited.world_from_ee(), source.world_from_ee());
-    let p = harness.state().des_panel.perturbations()[0];
+    let p = harness.state().des_panel().perturbations()[0];
     assert!(p.offset_u_m != 0.0 || p.offset_v_m != 0.0 || p.yaw_rad != 0.0);
     // The original is ghosted under the edit: its path, its pose, and the points it moved.
-    let reference = harness.state().state.reference.clone().unwrap();
-    let chunk = harness.state().state.chunk.clone().unwrap();
+    let reference = harness.state().state().reference().cloned().unwrap();
+    let chunk = harness.state().state().chunk().cloned().unwrap();
     let options = umr_app::render::scene::OverlayOptions::default();
     let plain = umr_app::render::scene::overlay(&edited, &chunk, &options);
     let ghosted = umr_app::render::scene::overlay_with_extras(
@@ -397,9 +402,9 @@ fn des_panel_analyses_samples_previews_and_goes_back_to_the_source() {
     // Back to the source, exactly.
     harness.get_by_label("show edited").click();
     harness.run();
-    let back = harness.state().state.episode.clone().unwrap();
-    assert!(!harness.state().des_panel.showing_edited());
-    assert!(harness.state().state.reference.is_none());
+    let back = harness.state().state().episode().cloned().unwrap();
+    assert!(!harness.state().des_panel().showing_edited());
+    assert!(harness.state().state().reference().is_none());
     assert_eq!(back.points(), source.points());
     assert_eq!(back.world_from_ee(), source.world_from_ee());
 }
@@ -407,7 +412,8 @@ fn des_panel_analyses_samples_previews_and_goes_back_to_the_source() {
 #[test]
 fn des_gizmo_drags_the_object_in_the_table_plane_and_turns_it_with_shift() {
     use umr_app::render::camera::project_to_pixel;
-    use umr_app::viewer::view3d::{pointer_on_plane, view_clip_from_world};
+    use umr_app::viewer::picking::pointer_on_plane;
+    use umr_app::viewer::view3d::view_clip_from_world;
     let mut harness = harness();
     harness.run();
     harness.get_by_label("Analyse scene").click();
@@ -416,9 +422,9 @@ fn des_gizmo_drags_the_object_in_the_table_plane_and_turns_it_with_shift() {
         .get_by_label("drag in the view moves the object")
         .click();
     harness.run();
-    assert!(harness.state().state.gizmo.is_some());
-    let centre = harness.state().des_panel.gizmo_centre().unwrap();
-    let normal = harness.state().des_panel.gizmo_normal().unwrap();
+    assert!(harness.state().state().gizmo().is_some());
+    let centre = harness.state().des_panel().gizmo_centre().unwrap();
+    let normal = harness.state().des_panel().gizmo_normal().unwrap();
     // The pointer ray meets the table plane where the point projects from.
     let rect = harness.state().view_rect().unwrap();
     let ppp = harness.ctx.pixels_per_point();
@@ -426,14 +432,14 @@ fn des_gizmo_drags_the_object_in_the_table_plane_and_turns_it_with_shift() {
         (rect.width() * ppp).round() as u32,
         (rect.height() * ppp).round() as u32,
     ];
-    let clip = view_clip_from_world(&harness.state().state, px);
+    let clip = view_clip_from_world(harness.state().state(), px);
     let (c, r) = project_to_pixel(&clip, &nalgebra::Point3::from(centre), px[0], px[1]).unwrap();
-    let back = pointer_on_plane(&harness.state().state, px, [c, r], &centre, &normal).unwrap();
+    let back = pointer_on_plane(harness.state().state(), px, [c, r], &centre, &normal).unwrap();
     assert!((back - centre).norm() < 1e-6, "{}", (back - centre).norm());
     // Drag from the object's pixel 60 points to the right.
     let start = rect.min + egui::vec2(c as f32, r as f32) / ppp;
     let end = start + egui::vec2(60.0, 0.0);
-    let camera_before = harness.state().state.camera;
+    let camera_before = *harness.state().state().camera();
     let press = |pos, pressed| egui::Event::PointerButton {
         pos,
         button: egui::PointerButton::Primary,
@@ -456,22 +462,25 @@ fn des_gizmo_drags_the_object_in_the_table_plane_and_turns_it_with_shift() {
     }
     harness.input_mut().events.push(press(end, false));
     harness.run();
-    let p = harness.state().des_panel.perturbations()[0];
+    let p = harness.state().des_panel().perturbations()[0];
     let moved = (p.offset_u_m.powi(2) + p.offset_v_m.powi(2)).sqrt();
     assert!(moved > 0.01, "{p:?}");
     assert_eq!(p.yaw_rad, 0.0);
     // The camera did not orbit; the preview shows the edit.
-    assert_eq!(harness.state().state.camera.yaw_rad, camera_before.yaw_rad);
-    assert!(harness.state().des_panel.showing_edited());
-    let after = harness.state().des_panel.gizmo_centre().unwrap();
+    assert_eq!(
+        harness.state().state().camera().yaw_rad,
+        camera_before.yaw_rad
+    );
+    assert!(harness.state().des_panel().showing_edited());
+    let after = harness.state().des_panel().gizmo_centre().unwrap();
     assert!((after - centre).norm() > 0.01);
     // A turn of a quarter about the centre (what Shift+drag does) sets the yaw, not the offset.
-    let app = harness.state_mut();
-    let gizmo = app.state.gizmo.clone().unwrap();
+    let (des, state) = harness.state_mut().des_panel_mut();
+    let gizmo = state.gizmo().cloned().unwrap();
     let [u, v] = gizmo.axes;
     let (from, to) = (after + u * 0.05, after + v * 0.05);
-    app.des_panel.drag(&mut app.state, &from, &to, true);
-    let turned = app.des_panel.perturbations()[0];
+    des.drag(state, &from, &to, true);
+    let turned = des.perturbations()[0];
     assert!(
         (turned.yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-9,
         "{turned:?}"

@@ -3,6 +3,71 @@
 
 use std::fmt;
 
+use crate::episode::npy::NpyError;
+use crate::fs::FileError;
+
+/// An error of an operation on the contents of a file, with the file named in front, so that
+/// errors of in-memory work (DES, segmentation, geometry) still say which file they concern.
+///
+/// ```
+/// use umr_core::error::InFile;
+/// use umr_core::GeometryError;
+/// let e = InFile::new("a.npz", GeometryError::ZeroHorizon);
+/// assert_eq!(e.to_string(), "a.npz: the horizon must be at least 1");
+/// ```
+#[derive(Debug, thiserror::Error)]
+#[error("{file}: {error}")]
+pub struct InFile<E: std::error::Error + 'static> {
+    /// The file.
+    pub file: String,
+    /// What went wrong.
+    #[source]
+    pub error: E,
+}
+
+impl<E: std::error::Error + 'static> InFile<E> {
+    /// `error` about `file`.
+    pub fn new(file: impl fmt::Display, error: E) -> Self {
+        Self {
+            file: file.to_string(),
+            error,
+        }
+    }
+}
+
+/// A setting outside the range it is defined on, naming the field (as in the config struct),
+/// the range and the value.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{field} must be {expected}, not {value}")]
+pub struct ConfigError {
+    /// The field, e.g. `translate_m`.
+    pub field: &'static str,
+    /// What it must be, e.g. `a finite distance >= 0`.
+    pub expected: &'static str,
+    /// The value given.
+    pub value: String,
+}
+
+impl ConfigError {
+    /// Check that `value` of `field` satisfies `ok`, else name what it must be.
+    pub fn check<T: fmt::Display>(
+        field: &'static str,
+        value: T,
+        ok: bool,
+        expected: &'static str,
+    ) -> Result<(), Self> {
+        if ok {
+            Ok(())
+        } else {
+            Err(Self {
+                field,
+                expected,
+                value: value.to_string(),
+            })
+        }
+    }
+}
+
 /// Errors of the geometry functions.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GeometryError {
@@ -86,7 +151,16 @@ pub enum EpisodeErrorKind {
     /// A required key is absent.
     #[error("missing required key `{0}`")]
     MissingKey(&'static str),
-    /// An array could not be decoded, or has the wrong dtype or shape.
+    /// An array is not a readable `.npy` file.
+    #[error("key `{key}`: {error}")]
+    Npy {
+        /// The NPZ key.
+        key: String,
+        /// What is wrong with it.
+        #[source]
+        error: NpyError,
+    },
+    /// An array has the wrong dtype or shape, or a value it may not hold.
     #[error("key `{key}`: {message}")]
     BadArray {
         /// The NPZ key.
@@ -143,7 +217,16 @@ pub enum EpisodeErrorKind {
     /// A frame count or point count of zero.
     #[error("key `points`: {0}")]
     Empty(&'static str),
-    /// The output path is the source demonstration.
-    #[error("refusing to overwrite the source demonstration {0}")]
-    WouldOverwriteSource(String),
+}
+
+impl From<FileError> for EpisodeError {
+    fn from(error: FileError) -> Self {
+        Self::new(
+            error.file,
+            EpisodeErrorKind::Io {
+                action: error.action,
+                error: error.source,
+            },
+        )
+    }
 }

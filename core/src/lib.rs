@@ -1,6 +1,11 @@
 //! `umr_core`: the UMR math (World Flow, Ego Trajectory and their SE(3) conjugation), the
 //! episode data model with its NPZ reader and writer, and the algorithms built on them.
 //!
+//! Layers, bottom up: [`geometry`] (SE(3), the 6-D rotation, the UMR chunk), [`rng`], [`fs`]
+//! and [`cloud`] (point clouds of any origin: bounds, spacing, clusters, exact nearest
+//! search), [`episode`] (the data), then the algorithms [`segmentation`] and [`des`], which
+//! use the layers below and not each other.
+//!
 //! No GUI, no async runtime and no threads: the crate builds for `wasm32-unknown-unknown`, so
 //! the native app and the browser run the same code.
 //!
@@ -14,10 +19,13 @@
 //! assert!(chunk.conjugation_residual.translation_m < 1e-12);
 //! ```
 
+pub mod cloud;
 pub mod des;
 pub mod episode;
 pub mod error;
+pub mod fs;
 pub mod geometry;
+pub mod rng;
 pub mod segmentation;
 
-pub use error::{EpisodeError, EpisodeErrorKind, GeometryError};
+pub use error::{ConfigError, EpisodeError, EpisodeErrorKind, GeometryError};

@@ -1,5 +1,6 @@
-//! Helpers shared by the workspace integration tests in `tests/tests/`: where the shared data
-//! lives, synthetic episodes, and hand-made NPY/NPZ files for the format variants that
+//! Helpers shared by the workspace integration tests in `tests/tests/`: the robosuite
+//! demonstrations kept in the repository (`tests/data/`, the bundled sample), the test venv's
+//! Python, synthetic episodes, and hand-made NPY/NPZ files for the format variants that
 //! `umr_core` itself never writes (big-endian, Fortran order, float16, `(T, 7)` poses, ...),
 //! and for the browser test a static file server and a `WebDriver` client.
 
@@ -14,48 +15,101 @@ use std::io::{Cursor, Write};
 use std::path::PathBuf;
 
 use nalgebra::{Isometry3, Matrix4, Vector3};
-use umr_core::episode::{Episode, EpisodeParts};
+use umr_core::episode::layer_names::LABELS;
+use umr_core::episode::npy::{ArrayData, NpyArray};
+use umr_core::episode::truth::Truth;
+use umr_core::episode::{Episode, EpisodeParts, Layer};
 
-/// The shared material: `$UMR_SHARED_DIR`, else `<workspace root>/../shared`.
+/// The workspace root.
 #[must_use]
-pub fn shared_dir() -> PathBuf {
-    match std::env::var_os("UMR_SHARED_DIR") {
-        Some(dir) => PathBuf::from(dir),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("..")
-            .join("..")
-            .join("shared"),
-    }
+pub fn workspace_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// A shared robosuite episode (`lift_s0_e0{index}.npz`), failing loudly when it is missing.
+/// The bundled sample demonstration (`assets/sample_lift.npz`: `lift_s0_e00` at 4096 points,
+/// with its truth labels as the `labels` layer).
 #[must_use]
-pub fn shared_episode_path(index: usize) -> PathBuf {
-    let path = shared_dir()
-        .join("data")
-        .join("robosuite_lift")
-        .join(format!("lift_s0_e0{index}.npz"));
-    assert!(
-        path.is_file(),
-        "shared demonstration {} not found: set UMR_SHARED_DIR to the shared material",
-        path.display()
-    );
+pub fn sample_path() -> PathBuf {
+    workspace_dir().join("assets").join("sample_lift.npz")
+}
+
+/// A file of `tests/data/` (see its README), failing loudly when it is missing.
+#[must_use]
+pub fn test_data_path(name: &str) -> PathBuf {
+    let path = workspace_dir().join("tests").join("data").join(name);
+    assert!(path.is_file(), "test data {} not found", path.display());
     path
 }
 
-/// Its ground truth (`.truth.npz`).
+/// The robosuite Lift demonstrations kept in the repository, reduced from the shared ones:
+/// `lift_s0_e00` is the bundled sample (4096 points), `lift_s0_e01` and `lift_s0_e02` are in
+/// `tests/data/` at 2048 points. Each comes with its `.truth.npz` over the same points.
 #[must_use]
-pub fn shared_truth_path(index: usize) -> PathBuf {
-    shared_episode_path(index).with_extension("truth.npz")
+pub fn robosuite_lift_episodes() -> Vec<RobosuiteEpisode> {
+    let sample = RobosuiteEpisode {
+        name: "lift_s0_e00",
+        episode: sample_path(),
+        truth: test_data_path("sample_lift.truth.npz"),
+    };
+    let reduced = ["lift_s0_e01", "lift_s0_e02"].map(|name| RobosuiteEpisode {
+        name,
+        episode: test_data_path(&format!("{name}.npz")),
+        truth: test_data_path(&format!("{name}.truth.npz")),
+    });
+    std::iter::once(sample).chain(reduced).collect()
 }
 
-/// The bundled sample demonstration.
+/// A robosuite demonstration and its ground truth.
+#[derive(Debug, Clone)]
+pub struct RobosuiteEpisode {
+    /// The shared episode it was reduced from.
+    pub name: &'static str,
+    /// The episode NPZ.
+    pub episode: PathBuf,
+    /// Its `.truth.npz` (labels and `obj_pose`).
+    pub truth: PathBuf,
+}
+
+impl RobosuiteEpisode {
+    /// The episode, read.
+    #[must_use]
+    pub fn read(&self) -> Episode {
+        umr_core::episode::read_npz_file(&self.episode).expect("test episode reads")
+    }
+
+    /// The episode with its truth labels as the `labels` layer (as the sample already has).
+    #[must_use]
+    pub fn read_labelled(&self) -> (Episode, Truth) {
+        let mut episode = self.read();
+        let truth = Truth::read_file(&self.truth, episode.frames(), episode.points_per_frame())
+            .expect("test truth reads");
+        episode
+            .set_layer(Layer {
+                name: LABELS.into(),
+                array: NpyArray {
+                    shape: vec![episode.frames(), episode.points_per_frame()],
+                    data: ArrayData::I64(truth.labels.clone()),
+                },
+            })
+            .expect("labels fit");
+        (episode, truth)
+    }
+}
+
+/// The Python of the test venv (`scripts/python-env.sh`): `$UMR_PYTHON`, else
+/// `<workspace>/.venv/bin/python`; failing loudly when neither exists.
 #[must_use]
-pub fn sample_path() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join("assets")
-        .join("sample_lift.npz")
+pub fn venv_python() -> PathBuf {
+    let path = std::env::var_os("UMR_PYTHON").map_or_else(
+        || workspace_dir().join(".venv").join("bin").join("python"),
+        PathBuf::from,
+    );
+    assert!(
+        path.is_file(),
+        "{} not found: create the test venv with scripts/python-env.sh (or set UMR_PYTHON)",
+        path.display()
+    );
+    path
 }
 
 /// A smooth synthetic trajectory: the end-effector moves and turns a little every frame.

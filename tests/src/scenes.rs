@@ -4,8 +4,8 @@
 //! correspondence across frames, as from a depth sensor).
 
 use nalgebra::{Isometry3, Point3, Vector3};
-use umr_core::episode::subsample::SplitMix64;
 use umr_core::episode::{Episode, EpisodeParts};
+use umr_core::rng::SplitMix64;
 
 /// Label of table points.
 pub const TABLE: i64 = 0;
@@ -30,7 +30,7 @@ fn uniform(rng: &mut SplitMix64, lo: f64, hi: f64) -> f64 {
 
 /// A point on the visible faces (top and four sides) of an axis-aligned box of half sizes `h`.
 fn box_surface(rng: &mut SplitMix64, h: [f64; 3]) -> Point3<f64> {
-    let face = rng.below(5);
+    let face = rng.index(5).unwrap_or(0);
     let (a, b) = (uniform(rng, -1.0, 1.0), uniform(rng, -1.0, 1.0));
     let sign = if face.is_multiple_of(2) { 1.0 } else { -1.0 };
     match face {

@@ -4,9 +4,10 @@
 //! the open episode stays, the segmentation teacher runs in the page, and a Rust panic is
 //! reported on the page.
 //!
-//! Needs the built site (`$UMR_WEB_DIST`, else `<workspace>/dist`) and Debian's `chromium` and
-//! `chromium-driver`, so it is ignored by a plain `cargo test`; `scripts/check.sh` builds the
-//! site and runs it with `--ignored`.
+//! Needs the site built with the test hooks (`web/build.sh --test-hooks`; `$UMR_WEB_DIST`, else
+//! `<workspace>/dist`) and `chromium` and `chromedriver` on `PATH` (or `$UMR_CHROMIUM`,
+//! `$UMR_CHROMEDRIVER`), so it is ignored by a plain `cargo test`; `scripts/check.sh` builds
+//! the site and runs it with `--ignored`.
 
 // A test: a failed step is a failed test, so panicking with a message is the intent; pixel
 // rectangles are non-negative CSS pixels; the one scenario reads best as one function.
@@ -57,13 +58,20 @@ fn site_dir() -> PathBuf {
     dir
 }
 
-fn program(name: &str, candidates: &[&str]) -> PathBuf {
-    candidates
-        .iter()
-        .map(PathBuf::from)
+/// A program: `$variable` when set, else the first of `names` found on `PATH`.
+fn program(variable: &str, names: &[&str]) -> PathBuf {
+    if let Some(path) = std::env::var_os(variable) {
+        return PathBuf::from(path);
+    }
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    std::env::split_paths(&path)
+        .flat_map(|dir| names.iter().map(move |name| dir.join(name)))
         .find(|p| p.is_file())
         .unwrap_or_else(|| {
-            panic!("{name} not found at {candidates:?}: apt-get install chromium chromium-driver")
+            panic!(
+                "none of {names:?} is on PATH (set {variable}, or apt-get install chromium \
+                 chromium-driver)"
+            )
         })
 }
 
@@ -175,16 +183,13 @@ fn view_rect(now: &Value) -> [f64; 4] {
 }
 
 #[test]
-#[ignore = "needs the site built by web/build.sh and Debian's chromium + chromium-driver; \
-            scripts/check.sh runs it"]
+#[ignore = "needs the site built by web/build.sh --test-hooks and chromium + chromedriver on \
+            PATH; scripts/check.sh runs it"]
 fn browser_viewer_loads_the_sample_steps_frames_and_survives_bad_files() {
     let site = site_dir();
     let server = StaticServer::start(&site).expect("static server");
-    let chromium = program(
-        "chromium",
-        &["/usr/bin/chromium", "/usr/bin/chromium-browser"],
-    );
-    let chromedriver = program("chromedriver", &["/usr/bin/chromedriver"]);
+    let chromium = program("UMR_CHROMIUM", &["chromium", "chromium-browser"]);
+    let chromedriver = program("UMR_CHROMEDRIVER", &["chromedriver"]);
     let driver = WebDriver::start(&chromedriver, &chromium, CHROMIUM_FLAGS).expect("chromedriver");
     driver
         .navigate(&server.url("index.html"))
@@ -239,9 +244,11 @@ fn browser_viewer_loads_the_sample_steps_frames_and_survives_bad_files() {
     for byte in &mut corrupted[middle..middle + 64] {
         *byte ^= 0x5a;
     }
-    let dir = std::env::temp_dir().join(format!("umr-browser-files-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let bad = dir.join("corrupted_episode.npz");
+    let dir = tempfile::Builder::new()
+        .prefix("umr-browser-files-")
+        .tempdir()
+        .expect("temp dir");
+    let bad = dir.path().join("corrupted_episode.npz");
     std::fs::write(&bad, &corrupted).expect("write the corrupted file");
     let input = driver.find("#umr-file-input").expect("file input");
     driver

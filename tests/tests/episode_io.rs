@@ -1,6 +1,7 @@
-//! The episode NPZ reader and writer: every accepted variant, bitwise round trips, the error
-//! for every kind of bad input (naming file, key and frame), mutated and truncated files, and
-//! the shared robosuite demonstrations.
+//! The episode NPZ reader and writer: every accepted variant, the written entries against
+//! independently built `.npy` files, the error for every kind of bad input (naming file, key
+//! and frame), mutated and truncated files, and the robosuite demonstrations kept in the
+//! repository. `numpy_interop.rs` checks the same against numpy itself.
 
 // Test code: a panic is a test failure, exact float comparisons are deliberate, and one
 // table-like test lists every bad input.
@@ -14,8 +15,9 @@
 
 use nalgebra::{Matrix4, UnitQuaternion, Vector3};
 use proptest::prelude::*;
+use umr_core::EpisodeError;
 use umr_core::episode::npy::ArrayData;
-use umr_core::episode::npz::{check_not_source, read_npz_entries};
+
 use umr_core::episode::{
     Compression, Episode, LayerKind, read_npz_bytes, read_npz_file, write_npz_bytes, write_npz_file,
 };
@@ -79,8 +81,8 @@ impl Entries {
         zip_bytes(&named, deflate)
     }
 
-    fn read(&self) -> Result<Episode, String> {
-        read_npz_bytes(FILE, &self.zip(true)).map_err(|e| e.to_string())
+    fn read(&self) -> Result<Episode, EpisodeError> {
+        read_npz_bytes(FILE, &self.zip(true))
     }
 }
 
@@ -98,8 +100,8 @@ fn poses_with(frame: usize, edit: impl Fn(&mut Matrix4<f64>)) -> Vec<u8> {
     npy_bytes("<f8", false, &[T, 4, 4], &f64_bytes(&flat, false))
 }
 
-fn assert_error(result: Result<Episode, String>, needles: &[&str]) {
-    let message = result.expect_err("expected an error");
+fn assert_error(result: Result<Episode, EpisodeError>, needles: &[&str]) {
+    let message = result.expect_err("expected an error").to_string();
     assert!(
         message.starts_with(FILE),
         "error does not name the file: {message}"
@@ -112,91 +114,144 @@ fn assert_error(result: Result<Episode, String>, needles: &[&str]) {
     }
 }
 
+/// The `.npy` file numpy writes for an array, built by the tests' own header writer.
+fn expected_npy(descr: &str, shape: &[usize], data: &[u8]) -> Vec<u8> {
+    npy_bytes(descr, false, shape, data)
+}
+
 #[test]
-fn synthetic_round_trip_is_bitwise_in_both_compressions() {
+fn written_entries_are_the_npy_files_numpy_writes_in_both_compressions() {
+    // An independent check of the writer: the zip crate's own reader opens what we write, and
+    // every entry is byte for byte the `.npy` file built here from the episode's values.
     let episode = synthetic_episode(7, 33);
+    let (t, n) = (7, 33);
+    let flat_points: Vec<f32> = episode.points().iter().flatten().copied().collect();
+    let colors: Vec<u8> = episode
+        .colors()
+        .unwrap()
+        .iter()
+        .flatten()
+        .copied()
+        .collect();
+    let poses: Vec<f64> = episode
+        .ee_pose_matrices()
+        .iter()
+        .flat_map(|m| (0..4).flat_map(move |r| (0..4).map(move |c| m[(r, c)])))
+        .collect();
+    let gripper: Vec<f32> = episode.gripper().iter().map(|&g| g as f32).collect();
+    let instruction: Vec<u8> = "pick up the cube"
+        .chars()
+        .flat_map(|c| u32::from(c).to_le_bytes())
+        .collect();
+    let k = episode.camera_intrinsics().unwrap();
+    let k_rows: Vec<f64> = (0..3)
+        .flat_map(|r| (0..3).map(move |c| k[(r, c)]))
+        .collect();
+    let e = episode.camera_extrinsics().unwrap();
+    let e_rows: Vec<f64> = (0..4)
+        .flat_map(|r| (0..4).map(move |c| e[(r, c)]))
+        .collect();
+    let expected: Vec<(&str, Vec<u8>)> = vec![
+        (
+            "points.npy",
+            expected_npy("<f4", &[t, n, 3], &f32_bytes(&flat_points, false)),
+        ),
+        ("colors.npy", expected_npy("|u1", &[t, n, 3], &colors)),
+        (
+            "ee_pose.npy",
+            expected_npy("<f8", &[t, 4, 4], &f64_bytes(&poses, false)),
+        ),
+        (
+            "gripper.npy",
+            expected_npy("<f4", &[t], &f32_bytes(&gripper, false)),
+        ),
+        (
+            "timestamps.npy",
+            expected_npy("<f8", &[t], &f64_bytes(episode.timestamps_s(), false)),
+        ),
+        ("instruction.npy", expected_npy("<U16", &[], &instruction)),
+        (
+            "camera_intrinsics.npy",
+            expected_npy("<f8", &[3, 3], &f64_bytes(&k_rows, false)),
+        ),
+        (
+            "camera_extrinsics.npy",
+            expected_npy("<f8", &[4, 4], &f64_bytes(&e_rows, false)),
+        ),
+    ];
+    let mut sizes = Vec::new();
     for compression in [Compression::Stored, Compression::Deflated] {
         let bytes = write_npz_bytes(&episode, compression).unwrap();
-        let back = read_npz_bytes(FILE, &bytes).unwrap();
-        assert_eq!(back, episode);
-        let again = write_npz_bytes(&back, compression).unwrap();
-        assert_eq!(again, bytes, "second write differs");
+        sizes.push(bytes.len());
+        let mut archive = zip::ZipArchive::new(std::io::Cursor::new(&bytes)).unwrap();
+        let names: Vec<String> = (0..archive.len())
+            .map(|i| archive.by_index(i).unwrap().name().unwrap().into_owned())
+            .collect();
+        let expected_names: Vec<&str> = expected.iter().map(|(k, _)| *k).collect();
+        assert_eq!(names, expected_names, "{compression:?}");
+        for (name, want) in &expected {
+            let mut entry = archive.by_name(name).unwrap();
+            let method = entry.compression();
+            assert_eq!(
+                method,
+                match compression {
+                    Compression::Stored => zip::CompressionMethod::Stored,
+                    Compression::Deflated => zip::CompressionMethod::Deflated,
+                },
+                "{name}"
+            );
+            let mut got = Vec::new();
+            std::io::Read::read_to_end(&mut entry, &mut got).unwrap();
+            assert!(
+                &got == want,
+                "{compression:?}: `{name}` is not the expected .npy"
+            );
+        }
     }
-    let stored = write_npz_bytes(&episode, Compression::Stored).unwrap();
-    let deflated = write_npz_bytes(&episode, Compression::Deflated).unwrap();
-    assert!(deflated.len() < stored.len());
+    assert!(sizes[1] < sizes[0], "deflate does not shrink: {sizes:?}");
 }
 
 #[test]
-fn shared_demonstration_round_trip_reproduces_numpys_arrays_byte_for_byte() {
-    let path = umr_tests::shared_episode_path(0);
-    let original = std::fs::read(&path).unwrap();
-    let episode = read_npz_bytes("lift", &original).unwrap();
-    assert_eq!((episode.frames(), episode.points_per_frame()), (222, 8192));
-    assert_eq!(
-        episode.instruction(),
-        Some("pick up the cube and place it on the table")
-    );
-    let written = write_npz_bytes(&episode, Compression::Stored).unwrap();
-    let a = read_npz_entries(&original).unwrap();
-    let b = read_npz_entries(&written).unwrap();
-    assert_eq!(a.len(), b.len());
-    for ((ka, va), (kb, vb)) in a.iter().zip(&b) {
-        assert_eq!(ka, kb);
-        assert!(va == vb, "array `{ka}` differs after the round trip");
-    }
-    assert_eq!(read_npz_bytes("lift", &written).unwrap(), episode);
-}
-
-#[test]
-fn shared_demonstrations_have_the_documented_content() {
-    for index in 0..3 {
-        let episode = read_npz_file(&umr_tests::shared_episode_path(index)).unwrap();
+fn robosuite_demonstrations_have_the_documented_content() {
+    for source in umr_tests::robosuite_lift_episodes() {
+        let episode = source.read();
         let summary = umr_core::episode::EpisodeSummary::of(&episode);
-        let events: Vec<(usize, String)> = summary
+        let events: Vec<(usize, &str)> = summary
             .gripper_events
             .iter()
-            .map(|e| {
-                (
-                    e.frame,
-                    serde_json::to_value(e.kind)
-                        .unwrap()
-                        .as_str()
-                        .unwrap()
-                        .to_string(),
-                )
-            })
+            .map(|e| (e.frame, e.kind.name()))
             .collect();
         assert_eq!(
             events,
-            vec![(70, "close".to_string()), (185, "open".to_string())]
+            vec![(70, "close"), (185, "open")],
+            "{}",
+            source.name
         );
         assert!((summary.duration_s - 221.0 * 0.05).abs() < 1e-9);
         assert!(episode.camera_intrinsics().is_some() && episode.camera_extrinsics().is_some());
+        assert_eq!(
+            episode.instruction(),
+            Some("pick up the cube and place it on the table")
+        );
     }
 }
 
 #[test]
 fn truth_labels_import_as_a_per_point_layer() {
-    let episode = read_npz_file(&umr_tests::shared_episode_path(1)).unwrap();
-    let truth = umr_core::episode::npz::read_npz_arrays(
-        &std::fs::read(umr_tests::shared_truth_path(1)).unwrap(),
-    )
-    .unwrap();
-    let (_, labels) = truth.into_iter().find(|(k, _)| k == "labels").unwrap();
-    let mut episode = episode;
-    episode
-        .set_layer(umr_core::episode::Layer {
-            name: "labels".into(),
-            array: labels,
-        })
-        .unwrap();
+    let source = &umr_tests::robosuite_lift_episodes()[1];
+    let mut episode = source.read();
+    let n = episode.points_per_frame();
+    let arrays = umr_core::episode::npz::read_npz_arrays_file(&source.truth).unwrap();
+    let imported = episode.import_layers(arrays).unwrap();
+    // `labels` is per point; `obj_pose` (T, 4, 4) and `obj_body` (a name) are not layers.
+    assert_eq!(imported, vec!["labels".to_string()]);
     let layer = episode.layer("labels").unwrap();
     assert_eq!(layer.kind(), LayerKind::Point);
-    let cube = (0..8192)
-        .filter(|&i| layer.array.data.get_f64(i) == Some(1.0))
-        .count();
-    assert!((47..=125).contains(&cube), "cube points in frame 0: {cube}");
+    let labels = episode.labels().unwrap();
+    // The cube's share of the 2048 points: 47-125 of 8192 in the shared episodes.
+    let cube = labels[..n].iter().filter(|&&l| l == 1).count();
+    assert!((6..=40).contains(&cube), "cube points in frame 0: {cube}");
+    assert!(labels.iter().all(|l| (0..=4).contains(l)));
 }
 
 #[test]
@@ -462,15 +517,9 @@ fn small_rotation_drift_is_fixed_and_clean_poses_are_kept_bit_for_bit() {
 
 #[test]
 fn every_bad_input_is_an_error_naming_file_key_and_frame() {
-    assert_error(
-        read_npz_bytes(FILE, b"this is not a zip").map_err(|e| e.to_string()),
-        &["zip"],
-    );
+    assert_error(read_npz_bytes(FILE, b"this is not a zip"), &["zip"]);
     let full = Entries::valid().zip(true);
-    assert_error(
-        read_npz_bytes(FILE, &full[..full.len() - 30]).map_err(|e| e.to_string()),
-        &[],
-    );
+    assert_error(read_npz_bytes(FILE, &full[..full.len() - 30]), &[]);
     for key in ["points", "ee_pose", "gripper"] {
         assert_error(Entries::valid().without(key).read(), &["missing", key]);
     }
@@ -693,25 +742,26 @@ fn reading_a_file_names_it() {
 }
 
 #[test]
-fn file_writes_are_atomic_and_never_overwrite_the_source() {
-    let dir = std::env::temp_dir().join(format!("umr_io_test_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+fn file_writes_are_atomic_and_name_their_target() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
     let path = dir.join("out.npz");
     let episode = synthetic_episode(3, 4);
     write_npz_file(&path, &episode, Compression::Stored).unwrap();
     write_npz_file(&path, &episode, Compression::Deflated).unwrap();
     assert_eq!(read_npz_file(&path).unwrap(), episode);
-    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+    let leftovers: Vec<_> = std::fs::read_dir(dir)
         .unwrap()
         .filter_map(Result::ok)
         .map(|e| e.file_name())
         .collect();
     assert_eq!(leftovers.len(), 1, "temporary files left: {leftovers:?}");
-    let message = check_not_source(&path, &dir.join(".").join("out.npz"))
-        .unwrap_err()
-        .to_string();
-    assert!(message.contains("refusing to overwrite"), "{message}");
-    assert!(check_not_source(&path, &dir.join("other.npz")).is_ok());
+    // The same file by another name is recognised (the commands' never-over-the-source check).
+    assert!(umr_core::fs::is_same_file(
+        &path,
+        &dir.join(".").join("out.npz")
+    ));
+    assert!(!umr_core::fs::is_same_file(&path, &dir.join("other.npz")));
     // Writing into a missing directory is an error naming the target.
     let bad = dir.join("missing").join("x.npz");
     assert!(
@@ -720,7 +770,6 @@ fn file_writes_are_atomic_and_never_overwrite_the_source() {
             .to_string()
             .contains("missing")
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 fn small_file() -> Vec<u8> {

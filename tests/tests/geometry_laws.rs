@@ -26,7 +26,7 @@ use umr_core::geometry::ego_trajectory::{absolute_from_ego, ego_trajectory};
 use umr_core::geometry::point_frames::{points_in_ee, points_in_world};
 use umr_core::geometry::rot6d;
 use umr_core::geometry::se3::{
-    Pose, exp, interpolate, log, quaternion_angle_rad, rotation_distance_rad,
+    Pose, adjoint, exp, interpolate, log, quaternion_angle_rad, rotation_distance_rad,
     translation_distance_m,
 };
 use umr_core::geometry::world_flow::world_flow;
@@ -103,9 +103,18 @@ proptest! {
     }
 
     #[test]
-    fn inverse_of_product(a in pose(), b in pose()) {
-        prop_assert!(pose_error(&(a * b).inverse(), &(b.inverse() * a.inverse())) < 1e-12);
-        prop_assert!(pose_error(&(a * a.inverse()), &Pose::identity()) < 1e-12);
+    fn adjoint_carries_a_twist_through_a_conjugation(g in pose(), h in pose(), xi in twist()) {
+        // g · exp(ξ) · g⁻¹ = exp(Adj_g ξ): the infinitesimal form of eq. 5, from its definition.
+        prop_assert!(pose_error(&(g * exp(&xi) * g.inverse()), &exp(&(adjoint(&g) * xi))) < 1e-9);
+        // Adj is a homomorphism: Adj_(g h) = Adj_g Adj_h, and Adj_(g⁻¹) = Adj_g⁻¹.
+        prop_assert!((adjoint(&(g * h)) - adjoint(&g) * adjoint(&h)).abs().max() < 1e-9);
+        prop_assert!((adjoint(&g.inverse()) * adjoint(&g) - nalgebra::Matrix6::identity()).abs().max() < 1e-9);
+    }
+
+    #[test]
+    fn log_of_the_inverse_is_the_negated_log(a in pose()) {
+        // exp(−ξ) = exp(ξ)⁻¹, so log must invert it within |ω| < π.
+        prop_assert!((log(&a.inverse()) + log(&a)).norm() < 1e-8);
     }
 
     #[test]
@@ -370,8 +379,8 @@ fn action_vector_layout_and_errors() {
 }
 
 #[test]
-fn ground_truth_chunks_of_a_shared_demonstration_satisfy_every_identity() {
-    let episode = umr_core::episode::read_npz_file(&umr_tests::shared_episode_path(0)).unwrap();
+fn ground_truth_chunks_of_a_robosuite_demonstration_satisfy_every_identity() {
+    let episode = umr_core::episode::read_npz_file(&umr_tests::sample_path()).unwrap();
     let poses = episode.world_from_ee();
     for frame in [0, 69, 70, 150, poses.len() - 1] {
         let chunk = UmrChunk::new(poses, episode.gripper(), frame, DEFAULT_HORIZON).unwrap();

@@ -1,19 +1,20 @@
 //! Motion-aware segmentation: the k-d tree against brute force, the laws of the co-motion
 //! evidence g on synthetic episodes, the teacher's quality on a synthetic pick-and-place with
-//! a second, untouched object, and on every shared robosuite episode against its ground truth.
+//! a second, untouched object, and on the robosuite episodes kept in the repository (reduced
+//! from the shared ones) against their ground truth.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::sync::Arc;
 
-use umr_core::episode::subsample::SplitMix64;
-use umr_core::segmentation::box_tree::BoxTree;
-use umr_core::segmentation::cell_grid::CellGrid;
+use umr_core::cloud::box_tree::BoxTree;
+use umr_core::cloud::cell_grid::CellGrid;
+use umr_core::cloud::nearest::{CloudTree, brute_force_nearest_distance_m};
+use umr_core::rng::SplitMix64;
 use umr_core::segmentation::comotion::{
     EgoClouds, co_motion_frame, co_motion_frame_counted, motion_weight, offset_targets, residuals,
 };
 use umr_core::segmentation::config::Aggregation;
-use umr_core::segmentation::nearest::{CloudTree, brute_force_nearest_distance_m};
 use umr_core::segmentation::{LabelRoles, TeacherConfig, evaluate, segment};
 use umr_tests::scenes::{self, GRIPPER, PICKED, UNTOUCHED};
 
@@ -488,23 +489,15 @@ fn cancelling_stops_the_run() {
 }
 
 #[test]
-fn shared_robosuite_episodes_meet_the_quality_targets() {
-    for index in 0..3 {
-        let path = umr_tests::shared_episode_path(index);
-        let episode = Arc::new(umr_core::episode::read_npz_file(&path).unwrap());
-        let truth = std::fs::read(umr_tests::shared_truth_path(index)).unwrap();
-        let arrays = umr_core::episode::npz::read_npz_arrays(&truth).unwrap();
-        let labels: Vec<i64> = arrays
-            .iter()
-            .find(|(k, _)| k == "labels")
-            .unwrap()
-            .1
-            .data
-            .to_f64_vec()
-            .unwrap()
-            .into_iter()
-            .map(|v| v as i64)
-            .collect();
+fn robosuite_episodes_meet_the_quality_targets() {
+    for source in umr_tests::robosuite_lift_episodes() {
+        let episode = Arc::new(source.read());
+        let truth = umr_core::episode::truth::Truth::read_file(
+            &source.truth,
+            episode.frames(),
+            episode.points_per_frame(),
+        )
+        .unwrap();
         let segmentation = segment(
             Arc::clone(&episode),
             &TeacherConfig::default(),
@@ -513,23 +506,23 @@ fn shared_robosuite_episodes_meet_the_quality_targets() {
         .unwrap();
         let scores = evaluate(
             &segmentation.foreground,
-            &labels,
+            &truth.labels,
             episode.points_per_frame(),
             episode.gripper(),
             &LabelRoles::robosuite_lift(),
             0.5,
         );
         let pooled = scores.phase("pooled").unwrap();
-        println!("{}: {scores:?}", path.display());
+        println!("{}: {scores:?}", source.name);
         assert!(
             pooled.object_recall.unwrap() >= 0.85,
             "{}: {pooled:?}",
-            path.display()
+            source.name
         );
         assert!(
             pooled.background_fpr.unwrap() <= 0.02,
             "{}: {pooled:?}",
-            path.display()
+            source.name
         );
     }
 }

@@ -7,7 +7,7 @@ use std::cell::RefCell;
 use std::rc::Rc;
 
 use eframe::wasm_bindgen::JsCast as _;
-use umr_app::viewer::inbox::FileInbox;
+use umr_app::viewer::inbox::{FileInbox, ReadError};
 use umr_app::viewer::{ViewerApp, ViewerState};
 use wasm_bindgen::prelude::{JsValue, wasm_bindgen};
 
@@ -24,6 +24,7 @@ struct Shared {
     inbox: FileInbox,
     ctx: Option<egui::Context>,
     status: PageStatus,
+    #[cfg(feature = "test-hooks")]
     panic_requested: bool,
     segment_requested: bool,
 }
@@ -77,7 +78,7 @@ impl WebHandle {
 
     /// Report that the page could not get a file's bytes (e.g. the sample's HTTP status).
     pub fn open_failed(&self, name: &str, reason: &str) {
-        self.deliver(name, Err(reason.to_string()));
+        self.deliver(name, Err(ReadError(reason.to_string())));
     }
 
     /// The viewer's state as JSON: the fields of [`PageStatus`] (`episode`, `frames`, `frame`,
@@ -115,7 +116,9 @@ impl WebHandle {
     }
 
     /// Make the viewer panic in its next frame: how the browser test checks that a panic is
-    /// reported on the page rather than freezing it.
+    /// reported on the page rather than freezing it. Only in a build with the `test-hooks`
+    /// feature.
+    #[cfg(feature = "test-hooks")]
     pub fn debug_panic(&self) {
         if let Ok(mut shared) = self.shared.try_borrow_mut() {
             shared.panic_requested = true;
@@ -130,7 +133,7 @@ impl WebHandle {
         self.runner.destroy();
     }
 
-    fn deliver(&self, name: &str, bytes: Result<Vec<u8>, String>) {
+    fn deliver(&self, name: &str, bytes: Result<Vec<u8>, ReadError>) {
         let shared = self.shared.borrow();
         shared.inbox.push(name, bytes);
         if let Some(ctx) = &shared.ctx {
@@ -147,15 +150,16 @@ struct WebApp {
 
 impl eframe::App for WebApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
-        let (incoming, panic_requested, segment_requested) = {
+        let (incoming, segment_requested) = {
             let mut shared = self.shared.borrow_mut();
+            #[cfg(feature = "test-hooks")]
+            assert!(
+                !shared.panic_requested,
+                "panic requested by the page (WebHandle.debug_panic)"
+            );
             let segment = std::mem::take(&mut shared.segment_requested);
-            (shared.inbox.drain(), shared.panic_requested, segment)
+            (shared.inbox.drain(), segment)
         };
-        assert!(
-            !panic_requested,
-            "panic requested by the page (WebHandle.debug_panic)"
-        );
         let inbox = self.viewer.inbox();
         for file in incoming {
             inbox.push(&file.name, file.bytes);

@@ -38,14 +38,14 @@ impl PageStatus {
     /// Update from the viewer after one of its frames; `now_ms` is the page clock, used for
     /// [`Self::first_frame_ms`] the first time an episode's frame was drawn.
     pub fn update(&mut self, app: &ViewerApp, now_ms: f64) {
-        let state = &app.state;
-        self.episode = state.episode.as_ref().map(|_| state.source.clone());
+        let state = app.state();
+        self.episode = state.episode().map(|_| state.source().to_string());
         self.frames = state.frames();
-        self.points_per_frame = state.episode.as_ref().map_or(0, |e| e.points_per_frame());
-        self.frame = state.frame;
-        self.error.clone_from(&state.error);
+        self.points_per_frame = state.episode().map_or(0, |e| e.points_per_frame());
+        self.frame = state.frame();
+        self.error = state.error().map(str::to_string);
         self.ui_frames += 1;
-        self.layers = state.episode.as_ref().map_or_else(Vec::new, |e| {
+        self.layers = state.episode().map_or_else(Vec::new, |e| {
             e.layers()
                 .iter()
                 .filter(|l| l.kind() == umr_core::episode::LayerKind::Point)
@@ -53,9 +53,9 @@ impl PageStatus {
                 .collect()
         });
         self.segmentation_progress = app.segmentation_progress().map(|(d, t)| [d, t]);
-        let drawn = app
-            .last_render()
-            .filter(|r| r.episode_revision == state.episode_revision && state.episode.is_some());
+        let drawn = app.last_render().filter(|r| {
+            r.episode_revision == state.episode_revision() && state.episode().is_some()
+        });
         self.rendered_frame = drawn.map(|r| r.frame);
         self.view_rect_css_px = app
             .view_rect()

@@ -5,6 +5,7 @@ use std::path::Path;
 
 use serde::Serialize;
 use umr_core::episode::read_npz_file;
+use umr_core::error::InFile;
 use umr_core::geometry::se3::to_rows;
 use umr_core::geometry::{PoseDistance, UmrChunk};
 
@@ -59,12 +60,8 @@ impl FlowReport {
 /// Compute the chunk at `frame` with `horizon` for the episode at `path`.
 pub fn flow_report(path: &Path, frame: usize, horizon: usize) -> Result<FlowReport, AppError> {
     let episode = read_npz_file(path)?;
-    let chunk = UmrChunk::new(episode.world_from_ee(), episode.gripper(), frame, horizon).map_err(
-        |error| AppError::Geometry {
-            file: path.display().to_string(),
-            error,
-        },
-    )?;
+    let chunk = UmrChunk::new(episode.world_from_ee(), episode.gripper(), frame, horizon)
+        .map_err(|error| InFile::new(path.display(), error))?;
     let mut report = FlowReport::of(&chunk);
     // Print C exactly as stored in the file, not as recomposed from its quaternion.
     if let Some(m) = episode.ee_pose_matrices().get(frame) {

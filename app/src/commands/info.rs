@@ -18,17 +18,7 @@ pub fn info(path: &Path, json: bool) -> Result<String, AppError> {
     let events: Vec<String> = summary
         .gripper_events
         .iter()
-        .map(|e| {
-            format!(
-                "{} at frame {}",
-                if matches!(e.kind, umr_core::episode::summary::GripperEventKind::Close) {
-                    "close"
-                } else {
-                    "open"
-                },
-                e.frame
-            )
-        })
+        .map(|e| format!("{} at frame {}", e.kind.name(), e.frame))
         .collect();
     let _ = writeln!(out, "file              {}", path.display());
     let _ = writeln!(out, "frames            {}", summary.frames);

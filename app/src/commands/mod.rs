@@ -1,10 +1,12 @@
-//! The `umr` subcommands as library functions: each takes its arguments and returns the text to
-//! print, so tests call them directly and `main.rs` only parses arguments.
+//! The `umr` subcommands as library functions: each takes its options (built from the command
+//! line by [`crate::cli`]) and returns the text to print, so tests call them directly and
+//! `main.rs` only parses and dispatches. Long commands report progress through a callback.
 
 pub mod augment;
 pub mod convert;
 pub mod flow;
 pub mod info;
+pub mod output_guard;
 pub mod render;
 pub mod segment;
 

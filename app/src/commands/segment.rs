@@ -3,20 +3,23 @@
 //! the input), and score it against ground-truth labels per phase.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
-use umr_core::EpisodeError;
-use umr_core::episode::npz::{check_not_source, read_file_bytes, read_npz_arrays};
+use umr_core::episode::truth::Truth;
 use umr_core::episode::{Compression, read_npz_file, write_npz_file};
+use umr_core::error::InFile;
 use umr_core::segmentation::{LabelRoles, SegmentationScores, TeacherConfig, TeacherRun, evaluate};
 
+use super::output_guard::check_outputs;
 use crate::AppError;
 
 /// What `segment` does.
 #[derive(Debug, Clone)]
 pub struct SegmentOptions {
+    /// The episode.
+    pub input: PathBuf,
     /// Teacher settings.
     pub config: TeacherConfig,
     /// Where to write the segmented episode.
@@ -31,37 +34,6 @@ pub struct SegmentOptions {
     pub force: bool,
     /// Print JSON instead of text.
     pub json: bool,
-}
-
-/// Read the per-point `labels` (T, N) of a ground-truth NPZ.
-pub fn read_labels(path: &Path, frames: usize, points: usize) -> Result<Vec<i64>, AppError> {
-    let name = path.display().to_string();
-    let bytes = read_file_bytes(path)?;
-    let arrays = read_npz_arrays(&bytes).map_err(|kind| EpisodeError::new(&name, kind))?;
-    let (_, labels) = arrays
-        .into_iter()
-        .find(|(key, _)| key == "labels")
-        .ok_or_else(|| AppError::InvalidArgument(format!("{name}: no `labels` array")))?;
-    if labels.shape != [frames, points] {
-        return Err(AppError::InvalidArgument(format!(
-            "{name}: `labels` has shape {:?}, the episode is ({frames}, {points})",
-            labels.shape
-        )));
-    }
-    (0..labels.data.len())
-        .map(|i| {
-            labels
-                .data
-                .get_f64(i)
-                .filter(|v| v.fract() == 0.0)
-                .map(|v| v as i64)
-                .ok_or_else(|| {
-                    AppError::InvalidArgument(format!(
-                        "{name}: `labels` element {i} is not an integer"
-                    ))
-                })
-        })
-        .collect()
 }
 
 fn percent(v: Option<f64>) -> String {
@@ -89,30 +61,24 @@ pub fn scores_table(scores: &SegmentationScores) -> String {
     out
 }
 
-/// Segment `input`; `progress(done, total)` reports frames done.
+/// Segment `options.input`; `progress(done, total)` reports frames done.
 pub fn run(
-    input: &Path,
     options: &SegmentOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<String, AppError> {
-    if let Some(out) = &options.out {
-        check_not_source(input, out)?;
-        if out.exists() && !options.force {
-            return Err(AppError::OutputExists(out.display().to_string()));
-        }
-    }
+    let input = &options.input;
+    check_outputs(&[input], options.out.as_slice(), options.force)?;
     let episode = Arc::new(read_npz_file(input)?);
-    let labels = match &options.eval {
-        Some(path) => Some(read_labels(
-            path,
-            episode.frames(),
-            episode.points_per_frame(),
-        )?),
-        None => None,
-    };
+    let labels = options
+        .eval
+        .as_ref()
+        .map(|path| Truth::read_file(path, episode.frames(), episode.points_per_frame()))
+        .transpose()?
+        .map(|truth| truth.labels);
     // The stages of `segment`, timed one by one.
     let started = Instant::now();
-    let mut teacher = TeacherRun::new(Arc::clone(&episode), options.config.clone());
+    let mut teacher = TeacherRun::new(Arc::clone(&episode), options.config.clone())
+        .map_err(|error| InFile::new(input.display(), error))?;
     let trees_s = started.elapsed().as_secs_f64();
     let queries = teacher.comotion_queries();
     loop {
@@ -145,7 +111,7 @@ pub fn run(
         let mut segmented = (*episode).clone();
         segmentation
             .apply_to(&mut segmented)
-            .map_err(|e| AppError::InvalidArgument(format!("{}: {e}", input.display())))?;
+            .map_err(|error| InFile::new(input.display(), error))?;
         write_npz_file(out, &segmented, Compression::Deflated)?;
         let _ = write!(report, "; wrote {}", out.display());
     }

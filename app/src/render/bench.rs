@@ -9,7 +9,7 @@
 use std::time::{Duration, Instant};
 
 use nalgebra::{Isometry3, Vector3};
-use umr_core::episode::subsample::SplitMix64;
+use umr_core::rng::SplitMix64;
 
 use super::camera::OrbitCamera;
 use super::gpu::{Globals, SceneRenderer, SceneTargets};
@@ -27,11 +27,11 @@ pub struct BenchRow {
     pub min: Duration,
 }
 
-// `unit()` is in [0, 1), so the colour casts cannot lose a sign.
+// `unit()` is in [0, 1], so the colour casts cannot lose a sign.
 #[allow(clippy::cast_sign_loss)]
 fn random_cloud(points: usize, frames: usize, seed: u64) -> Vec<PointInstance> {
     let mut rng = SplitMix64::new(seed);
-    let mut unit = move || (rng.next_u64() >> 11) as f32 / (1u64 << 53) as f32;
+    let mut unit = move || rng.next_f64() as f32;
     (0..points * frames)
         .map(|_| {
             let p = [unit() - 0.5, unit() - 0.5, unit() * 0.5];
@@ -65,10 +65,8 @@ fn encode_frame(
 }
 
 fn wait(gpu: &HeadlessGpu) -> Result<(), RenderError> {
-    gpu.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map(|_| ())
-        .map_err(|e| RenderError::Readback(e.to_string()))
+    gpu.device.poll(wgpu::PollType::wait_indefinitely())?;
+    Ok(())
 }
 
 /// Run the benchmark at `width × height`; `repeats` frames per row.
@@ -93,9 +91,7 @@ pub fn run(
     let mut rows = Vec::new();
     for points in [10_000usize, 100_000, 1_000_000] {
         let mut renderer = SceneRenderer::new(&gpu.device, COLOR_FORMAT, samples);
-        renderer
-            .upload_cloud(&gpu.device, &random_cloud(points, 1, 7), points)
-            .map_err(|e| RenderError::Request(e.to_string()))?;
+        renderer.upload_cloud(&gpu.device, &random_cloud(points, 1, 7), points)?;
         renderer.prepare(&gpu.queue, &globals);
         for _ in 0..2 {
             gpu.queue.submit([encode_frame(gpu, &renderer, &target, 0)]);
@@ -119,9 +115,7 @@ pub fn run(
     let points = 10_000;
     for frames in [10usize, 100, 400] {
         let mut renderer = SceneRenderer::new(&gpu.device, COLOR_FORMAT, samples);
-        renderer
-            .upload_cloud(&gpu.device, &random_cloud(points, frames, 11), points)
-            .map_err(|e| RenderError::Request(e.to_string()))?;
+        renderer.upload_cloud(&gpu.device, &random_cloud(points, frames, 11), points)?;
         let poses: Vec<Isometry3<f64>> = (0..frames)
             .map(|i| Isometry3::new(Vector3::new(0.001 * i as f64, 0.0, 0.3), Vector3::zeros()))
             .collect();

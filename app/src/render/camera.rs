@@ -92,6 +92,24 @@ impl OrbitCamera {
     pub fn zoom(&mut self, factor: f64) {
         self.distance_m = (self.distance_m * factor).clamp(0.02, 50.0);
     }
+
+    /// Pan by a drag of `(right, up)` screen units: the target moves in the view plane by a
+    /// distance proportional to the camera's distance (`PAN_PER_UNIT` of it per unit).
+    pub fn pan(&mut self, right: f64, up: f64) {
+        const PAN_PER_UNIT: f64 = 0.002;
+        let forward = (self.target - self.eye()).normalize();
+        let right_axis = forward.cross(&Vector3::z()).normalize();
+        let up_axis = right_axis.cross(&forward);
+        let scale = self.distance_m * PAN_PER_UNIT;
+        self.target += (-right_axis * right + up_axis * up) * scale;
+    }
+}
+
+impl Default for OrbitCamera {
+    /// A camera framing the unit cube around the origin.
+    fn default() -> Self {
+        Self::framing([-0.5; 3], [0.5; 3])
+    }
 }
 
 /// `clip_from_camera` for an `OpenCV` pinhole camera (x right, y down, z forward).

@@ -6,11 +6,14 @@
 use std::path::Path;
 
 use nalgebra::Matrix4;
+use umr_core::GeometryError;
 use umr_core::episode::Episode;
+use umr_core::fs::FileError;
 #[cfg(not(target_arch = "wasm32"))]
 use umr_core::geometry::UmrChunk;
 
 use super::camera::{OrbitCamera, ego_clip_from_world, recording_clip_from_world};
+use super::gpu::CloudTooLarge;
 #[cfg(not(target_arch = "wasm32"))]
 use super::gpu::{Globals, SceneRenderer, SceneTargets};
 use super::scene::{ColorMode, LayerColoring, OverlayOptions};
@@ -29,19 +32,47 @@ pub enum RenderError {
     #[error(
         "no graphics adapter found ({0}); on a machine without a GPU install mesa-vulkan-drivers"
     )]
-    NoAdapter(String),
+    NoAdapter(#[source] wgpu::RequestAdapterError),
     /// The device could not be created.
     #[error("cannot create the graphics device: {0}")]
-    Device(String),
-    /// Reading the image back failed.
+    Device(#[from] wgpu::RequestDeviceError),
+    /// Waiting for the GPU failed.
     #[error("cannot read the rendered image back: {0}")]
-    Readback(String),
-    /// A bad request (size, frame, horizon).
-    #[error("{0}")]
-    Request(String),
-    /// PNG encoding or writing failed.
-    #[error("{0}")]
-    Output(String),
+    Poll(#[from] wgpu::PollError),
+    /// The read-back buffer could not be mapped.
+    #[error("cannot read the rendered image back: {0}")]
+    Map(#[from] wgpu::BufferAsyncError),
+    /// The mapped range could not be read.
+    #[error("cannot read the rendered image back: {0}")]
+    MapRange(#[from] wgpu::MapRangeError),
+    /// The mapping callback never answered.
+    #[error("cannot read the rendered image back: the device dropped the mapping request")]
+    MapDropped,
+    /// An image size the device cannot render.
+    #[error("--size {width}x{height} must be within 1..={max} pixels per side")]
+    Size {
+        /// Requested width (px).
+        width: u32,
+        /// Requested height (px).
+        height: u32,
+        /// The device's largest texture side (px).
+        max: u32,
+    },
+    /// The recording camera was asked for and the file has none.
+    #[error("--camera recording: the file has no camera_intrinsics/camera_extrinsics")]
+    NoRecordingCamera,
+    /// The chunk of the requested frame and horizon.
+    #[error(transparent)]
+    Chunk(#[from] GeometryError),
+    /// The episode's clouds do not fit the device.
+    #[error(transparent)]
+    TooLarge(#[from] CloudTooLarge),
+    /// PNG encoding failed.
+    #[error("cannot encode the PNG: {0}")]
+    Png(#[from] png::EncodingError),
+    /// Writing the PNG failed.
+    #[error("cannot write the PNG: {0}")]
+    Write(#[from] FileError),
 }
 
 /// The scene is shown in the world frame W or re-expressed in the current end-effector frame.
@@ -117,12 +148,8 @@ impl Image {
             let mut encoder = png::Encoder::new(&mut out, self.width, self.height);
             encoder.set_color(png::ColorType::Rgba);
             encoder.set_depth(png::BitDepth::Eight);
-            let mut writer = encoder
-                .write_header()
-                .map_err(|e| RenderError::Output(e.to_string()))?;
-            writer
-                .write_image_data(&self.rgba)
-                .map_err(|e| RenderError::Output(e.to_string()))?;
+            let mut writer = encoder.write_header()?;
+            writer.write_image_data(&self.rgba)?;
         }
         Ok(out)
     }
@@ -160,7 +187,7 @@ impl HeadlessGpu {
         let adapter = attempt(wgpu::Backends::PRIMARY, false)
             .or_else(|_| attempt(wgpu::Backends::PRIMARY, true))
             .or_else(|_| attempt(wgpu::Backends::all(), false))
-            .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
+            .map_err(RenderError::NoAdapter)?;
         let info = adapter.get_info();
         let flags = adapter.get_texture_format_features(COLOR_FORMAT).flags;
         let sample_count = if flags.sample_count_supported(4) {
@@ -168,13 +195,13 @@ impl HeadlessGpu {
         } else {
             1
         };
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("umr headless"),
-            required_limits:
-                wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
-            ..wgpu::DeviceDescriptor::default()
-        }))
-        .map_err(|e| RenderError::Device(e.to_string()))?;
+        let (device, queue) =
+            pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+                label: Some("umr headless"),
+                required_limits:
+                    wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
+                ..wgpu::DeviceDescriptor::default()
+            }))?;
         Ok(Self {
             device,
             queue,
@@ -227,25 +254,20 @@ pub fn render_image(
     let (width, height) = (request.width, request.height);
     let max = gpu.device.limits().max_texture_dimension_2d;
     if width == 0 || height == 0 || width > max || height > max {
-        return Err(RenderError::Request(format!(
-            "--size {width}x{height} must be within 1..={max} pixels per side"
-        )));
+        return Err(RenderError::Size { width, height, max });
     }
     if request.camera == Some(CameraChoice::Recording)
         && request.view == ViewFrame::World
         && (episode.camera_extrinsics().is_none() || episode.camera_intrinsics().is_none())
     {
-        return Err(RenderError::Request(
-            "--camera recording: the file has no camera_intrinsics/camera_extrinsics".into(),
-        ));
+        return Err(RenderError::NoRecordingCamera);
     }
     let chunk = UmrChunk::new(
         episode.world_from_ee(),
         episode.gripper(),
         request.frame,
         request.horizon,
-    )
-    .map_err(|e| RenderError::Request(e.to_string()))?;
+    )?;
     let mut renderer = SceneRenderer::new(&gpu.device, COLOR_FORMAT, gpu.sample_count);
     // Headless renders need one frame only; the viewer uploads all frames once.
     let n = episode.points_per_frame();
@@ -255,9 +277,7 @@ pub fn render_image(
         &request.layer,
         request.frame..request.frame + 1,
     );
-    renderer
-        .upload_cloud(&gpu.device, &cloud, n)
-        .map_err(|e| RenderError::Request(e.to_string()))?;
+    renderer.upload_cloud(&gpu.device, &cloud, n)?;
     renderer.set_overlay(&gpu.device, &overlay(episode, &chunk, &request.overlay));
     let clip_from_world = request_clip_from_world(episode, request);
     renderer.prepare(
@@ -337,16 +357,9 @@ pub fn draw_and_read(
     slice.map_async(wgpu::MapMode::Read, move |result| {
         let _ = sender.send(result);
     });
-    gpu.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| RenderError::Readback(e.to_string()))?;
-    receiver
-        .recv()
-        .map_err(|e| RenderError::Readback(e.to_string()))?
-        .map_err(|e| RenderError::Readback(e.to_string()))?;
-    let mapped = slice
-        .get_mapped_range()
-        .map_err(|e| RenderError::Readback(e.to_string()))?;
+    gpu.device.poll(wgpu::PollType::wait_indefinitely())?;
+    receiver.recv().map_err(|_| RenderError::MapDropped)??;
+    let mapped = slice.get_mapped_range()?;
     let mut rgba = Vec::with_capacity((row_bytes * height) as usize);
     for row in mapped.chunks_exact(padded as usize).take(height as usize) {
         rgba.extend_from_slice(&row[..row_bytes as usize]);
@@ -364,6 +377,5 @@ pub fn draw_and_read(
 /// Write a PNG atomically (temporary file, then rename).
 pub fn write_png(path: &Path, image: &Image) -> Result<(), RenderError> {
     let bytes = image.to_png()?;
-    umr_core::episode::npz::write_file_atomic(path, &bytes)
-        .map_err(|e| RenderError::Output(format!("cannot write the PNG: {e}")))
+    Ok(umr_core::fs::write_atomic(path, &bytes)?)
 }

@@ -6,8 +6,12 @@
 
 use bytemuck::{Pod, Zeroable};
 use nalgebra::{Isometry3, Point3, Vector3};
-use umr_core::episode::Episode;
+use umr_core::episode::foreground::{FOREGROUND_MIN_Q, flow_points};
+use umr_core::episode::layer_names::{FOREGROUND, LABELS};
+use umr_core::episode::npy::ArrayData;
+use umr_core::episode::{Episode, Layer, LayerKind};
 use umr_core::geometry::UmrChunk;
+use umr_core::geometry::point_frames::transform_point;
 
 /// One splat: world position and RGBA colour (16 bytes, a vertex-buffer instance).
 #[repr(C)]
@@ -52,43 +56,6 @@ pub enum ColorMode {
     Height,
     /// The `labels` layer (or `foreground` scores), one colour per id.
     Layer,
-}
-
-/// Which points World Flow carries: the `foreground` layer (≥ 0.5), else points with a
-/// non-zero `labels` id within `radius_m` of the end-effector, else (no layer) any point within
-/// `radius_m` while the gripper is closed.
-#[must_use]
-pub fn foreground_indices(episode: &Episode, frame: usize, radius_m: f64) -> Vec<usize> {
-    let points = episode.frame_points(frame);
-    let n = episode.points_per_frame();
-    let value = |name: &str, i: usize| {
-        episode
-            .layer(name)
-            .and_then(|l| l.array.data.get_f64(frame * n + i))
-    };
-    let Some(ee) = episode.world_from_ee().get(frame) else {
-        return Vec::new();
-    };
-    let near = |p: &[f32; 3]| {
-        let d =
-            Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])) - ee.translation.vector;
-        d.norm() <= radius_m
-    };
-    if episode.layer("foreground").is_some() {
-        return (0..points.len())
-            .filter(|&i| value("foreground", i).is_some_and(|v| v >= 0.5))
-            .collect();
-    }
-    if episode.layer("labels").is_some() {
-        return (0..points.len())
-            .filter(|&i| value("labels", i).is_some_and(|v| v != 0.0) && near(&points[i]))
-            .collect();
-    }
-    let closed = episode.gripper().get(frame).is_some_and(|&g| g >= 0.5);
-    if !closed {
-        return Vec::new();
-    }
-    (0..points.len()).filter(|&i| near(&points[i])).collect()
 }
 
 // The values are clamped to [0, 255] before the casts.
@@ -142,7 +109,7 @@ impl Default for LayerColoring {
     fn default() -> Self {
         Self {
             name: None,
-            threshold: 0.5,
+            threshold: FOREGROUND_MIN_Q,
             foreground_only: false,
         }
     }
@@ -150,18 +117,15 @@ impl Default for LayerColoring {
 
 /// The per-point layer [`ColorMode::Layer`] uses.
 #[must_use]
-pub fn coloring_layer<'a>(
-    episode: &'a Episode,
-    coloring: &LayerColoring,
-) -> Option<&'a umr_core::episode::Layer> {
-    let per_point = |l: &&umr_core::episode::Layer| l.kind() == umr_core::episode::LayerKind::Point;
+pub fn coloring_layer<'a>(episode: &'a Episode, coloring: &LayerColoring) -> Option<&'a Layer> {
+    let per_point = |l: &&Layer| l.kind() == LayerKind::Point;
     coloring
         .name
         .as_deref()
         .and_then(|n| episode.layer(n))
         .filter(per_point)
-        .or_else(|| episode.layer("labels").filter(per_point))
-        .or_else(|| episode.layer("foreground").filter(per_point))
+        .or_else(|| episode.layer(LABELS).filter(per_point))
+        .or_else(|| episode.layer(FOREGROUND).filter(per_point))
         .or_else(|| episode.layers().iter().find(per_point))
 }
 
@@ -173,7 +137,6 @@ pub fn cloud_instances(
     coloring: &LayerColoring,
     frames: std::ops::Range<usize>,
 ) -> Vec<PointInstance> {
-    use umr_core::episode::npy::ArrayData;
     let (lo, hi) = (episode.bounds().0[2], episode.bounds().1[2]);
     let layer = coloring_layer(episode, coloring);
     let float_layer = layer.is_some_and(|l| {
@@ -188,8 +151,8 @@ pub fn cloud_instances(
         .foreground_only
         .then(|| {
             episode
-                .layer("foreground")
-                .filter(|l| l.kind() == umr_core::episode::LayerKind::Point)
+                .layer(FOREGROUND)
+                .filter(|l| l.kind() == LayerKind::Point)
         })
         .flatten();
     let points = &episode.points()[range.clone()];
@@ -258,6 +221,11 @@ impl Overlay {
     }
 }
 
+/// Offsets k of the World Flow ghosts drawn by default.
+pub const DEFAULT_GHOST_KS: [usize; 2] = [16, 32];
+/// Radius (m) around the end-effector of the foreground World Flow carries without a layer.
+pub const DEFAULT_FOREGROUND_RADIUS_M: f64 = 0.1;
+
 /// What to put in the overlay.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OverlayOptions {
@@ -272,8 +240,8 @@ pub struct OverlayOptions {
 impl Default for OverlayOptions {
     fn default() -> Self {
         Self {
-            ghost_ks: vec![16, 32],
-            foreground_radius_m: 0.1,
+            ghost_ks: DEFAULT_GHOST_KS.to_vec(),
+            foreground_radius_m: DEFAULT_FOREGROUND_RADIUS_M,
             grid: true,
         }
     }
@@ -325,7 +293,7 @@ pub fn overlay(episode: &Episode, chunk: &UmrChunk, options: &OverlayOptions) ->
     }
     out.triad(&c, 0.05, None);
     // World Flow ghosts: Δ^W T_k carries the end-effector and the foreground.
-    let foreground = foreground_indices(episode, chunk.frame, options.foreground_radius_m);
+    let foreground = flow_points(episode, chunk.frame, options.foreground_radius_m);
     let points = episode.frame_points(chunk.frame);
     for &k in &options.ghost_ks {
         let Some(flow) = chunk.world_flow.get(k.saturating_sub(1)) else {
@@ -333,17 +301,15 @@ pub fn overlay(episode: &Episode, chunk: &UmrChunk, options: &OverlayOptions) ->
         };
         out.triad(&(flow * c), 0.04, Some(FLOW_COLOR));
         for &i in &foreground {
-            let p = points[i];
-            let q = flow * Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
             out.ghosts.push(PointInstance {
-                position: [q.x as f32, q.y as f32, q.z as f32],
+                position: transform_point(flow, points[i]),
                 color: FLOW_COLOR,
             });
         }
         // The recorded future: the foreground of frame t+k where it really is.
         let future = (chunk.frame + k).min(episode.frames().saturating_sub(1));
         let future_points = episode.frame_points(future);
-        for i in foreground_indices(episode, future, options.foreground_radius_m) {
+        for i in flow_points(episode, future, options.foreground_radius_m) {
             out.ghosts.push(PointInstance {
                 position: future_points[i],
                 color: FUTURE_COLOR,

@@ -3,21 +3,28 @@
 //! the edited episode live in the 3D view (points, trajectory, World Flow and Ego Trajectory
 //! of the edit over the ghosted original: its path, pose and the points the edit moved; the
 //! panel keeps the source to go back to), mark the stages on the timeline,
-//! and (natively) export N sampled episodes with `des.json`, as `umr augment` does.
+//! and (natively) export N sampled episodes with `des.json` through the core's
+//! [`umr_core::des::export`], from the analysis the panel holds (so layers computed in the
+//! viewer and never saved are used), as `umr augment` does.
 
 use std::sync::Arc;
 
 use nalgebra::{Point3, Vector3};
-use umr_core::des::edit::stage_kind_name;
-use umr_core::des::{Des, DesConfig, PlanarPerturbation, Stage, StageKind};
+use umr_core::des::{Des, DesConfig, PlanarPerturbation, PointClass, Stage, StageKind};
 use umr_core::episode::Episode;
+use umr_core::geometry::plane::turn_in_plane_rad;
 
 use super::state::ViewerState;
 use crate::render::scene::Gizmo;
 
+/// Gizmo ring radius beyond the object's half extent (m).
+const GIZMO_MARGIN_M: f64 = 0.03;
+/// Range (m) of the hand-set offsets.
+const OFFSET_RANGE_M: f64 = 0.5;
+
 /// The panel's state.
 pub struct DesPanel {
-    des: Option<Des>,
+    des: Option<Arc<Des>>,
     /// The viewer's episode revision this panel last saw or set.
     revision: u64,
     planar: Vec<PlanarPerturbation>,
@@ -67,7 +74,13 @@ impl DesPanel {
     /// The stages of the analysed episode (empty before an analysis).
     #[must_use]
     pub fn stages(&self) -> &[Stage] {
-        self.des.as_ref().map_or(&[], |d| d.stages.as_slice())
+        self.des.as_ref().map_or(&[], |d| d.stages())
+    }
+
+    /// The analysis, when there is one.
+    #[must_use]
+    pub fn des(&self) -> Option<&Des> {
+        self.des.as_deref()
     }
 
     /// Whether the 3D view shows the edited episode.
@@ -92,47 +105,50 @@ impl DesPanel {
     #[must_use]
     pub fn gizmo_centre(&self) -> Option<Vector3<f64>> {
         let des = self.des.as_ref()?;
-        let object = des.scene.objects.get(self.selected)?;
+        let object = des.scene().objects.get(self.selected)?;
         let p = self.planar.get(self.selected)?;
         let c = object.world_from_obj.translation.vector;
-        Some((p.to_pose(&c, &des.scene.table) * Point3::from(c)).coords)
+        Some((p.to_pose(&c, &des.scene().table) * Point3::from(c)).coords)
     }
 
     /// The table normal, the plane the gizmo moves in.
     #[must_use]
     pub fn gizmo_normal(&self) -> Option<Vector3<f64>> {
-        self.des.as_ref().map(|d| d.scene.table.normal)
+        self.des.as_ref().map(|d| d.scene().table.normal)
     }
 
     fn refresh_gizmo(&self, state: &mut ViewerState) {
-        state.gizmo = if self.gizmo_active() {
+        let gizmo = if self.gizmo_active() {
             self.des
                 .as_ref()
                 .zip(self.gizmo_centre())
-                .map(|(des, centre)| {
-                    let (lo, hi) = des.scene.objects[self.selected].obj_box;
+                .and_then(|(des, centre)| {
+                    let (lo, hi) = des.scene().objects.get(self.selected)?.obj_box;
                     let half = (0..3)
                         .map(|a| f64::from(hi[a] - lo[a]) * 0.5)
                         .fold(0.0, f64::max);
-                    Gizmo {
+                    Some(Gizmo {
                         centre,
-                        normal: des.scene.table.normal,
-                        axes: des.scene.table.axes,
-                        radius_m: half + 0.03,
-                    }
+                        normal: des.scene().table.normal,
+                        axes: des.scene().table.axes,
+                        radius_m: half + GIZMO_MARGIN_M,
+                    })
                 })
         } else {
             None
         };
-        state.overlay_revision += 1;
+        state.set_gizmo(gizmo);
     }
 
     /// Select the object that point `point` of the current frame belongs to, if any.
     pub fn pick(&mut self, state: &mut ViewerState, point: usize) -> bool {
         let Some(des) = &self.des else { return false };
-        let n = des.source.points_per_frame();
-        match des.scene.classes.get(state.frame * n + point) {
-            Some(umr_core::des::PointClass::Object(j)) => {
+        let n = des.source().points_per_frame();
+        if point >= n {
+            return false;
+        }
+        match des.scene().classes.get(state.frame() * n + point) {
+            Some(PointClass::Object(j)) => {
                 self.selected = *j;
                 self.refresh_gizmo(state);
                 true
@@ -153,15 +169,13 @@ impl DesPanel {
         let (Some(des), Some(centre)) = (&self.des, self.gizmo_centre()) else {
             return;
         };
-        let [u, v] = des.scene.table.axes;
+        let axes = des.scene().table.axes;
+        let [u, v] = axes;
         let Some(p) = self.planar.get_mut(self.selected) else {
             return;
         };
         if rotate {
-            let angle = |w: &Vector3<f64>| (w - centre).dot(&v).atan2((w - centre).dot(&u));
-            let turn = angle(to) - angle(from);
-            let turn = (turn + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
+            let turn = turn_in_plane_rad(from, to, &centre, &axes);
             p.yaw_rad = (p.yaw_rad + turn).clamp(-std::f64::consts::PI, std::f64::consts::PI);
         } else {
             let d = to - from;
@@ -174,27 +188,27 @@ impl DesPanel {
 
     /// Analyse the open episode.
     pub fn analyse(&mut self, state: &ViewerState) {
-        let Some(episode) = &state.episode else {
+        let Some(episode) = state.episode() else {
             return;
         };
         match Des::new(Arc::clone(episode), DesConfig::default()) {
             Ok(des) => {
-                self.planar = vec![PlanarPerturbation::default(); des.scene.objects.len()];
+                self.planar = vec![PlanarPerturbation::default(); des.scene().objects.len()];
                 self.selected = 0;
                 self.status = Some(format!(
                     "{} object(s), {} gripper point(s), {} stage(s)",
-                    des.scene.objects.len(),
-                    des.scene.gripper_points,
-                    des.stages.len()
+                    des.scene().objects.len(),
+                    des.scene().gripper_points,
+                    des.stages().len()
                 ));
-                self.des = Some(des);
+                self.des = Some(Arc::new(des));
             }
             Err(error) => {
                 self.des = None;
                 self.status = Some(error.to_string());
             }
         }
-        self.revision = state.episode_revision;
+        self.revision = state.episode_revision();
         self.showing_edited = false;
     }
 
@@ -203,7 +217,7 @@ impl DesPanel {
         let Some(des) = &self.des else { return };
         match des.augment(self.seed) {
             Ok(augmentation) => {
-                self.planar = augmentation.planar;
+                self.planar = augmentation.planar().to_vec();
                 self.status = Some(format!("sampled seed {}", self.seed));
             }
             Err(error) => self.status = Some(error.to_string()),
@@ -218,8 +232,7 @@ impl DesPanel {
             match des.edit(&des.poses(&self.planar)) {
                 Ok(edit) => match des.edited_episode(&edit) {
                     Ok(episode) => {
-                        state.reference = Some(Arc::clone(&des.source));
-                        state.replace_motion(episode);
+                        state.show_edit(episode, Arc::clone(des.source()));
                         self.showing_edited = true;
                         if self
                             .status
@@ -234,11 +247,10 @@ impl DesPanel {
                 Err(error) => self.status = Some(format!("rejected: {error}")),
             }
         } else if self.showing_edited {
-            state.reference = None;
-            state.replace_motion(Episode::clone(&des.source));
+            state.show_source(Episode::clone(des.source()));
             self.showing_edited = false;
         }
-        self.revision = state.episode_revision;
+        self.revision = state.episode_revision();
     }
 
     /// The objects (pick one) and the fields of the picked one's perturbation; whether a
@@ -246,7 +258,7 @@ impl DesPanel {
     fn objects_ui(&mut self, ui: &mut egui::Ui) -> bool {
         let mut changed = false;
         let Some(des) = &self.des else { return false };
-        for object in &des.scene.objects {
+        for object in &des.scene().objects {
             let c = object.world_from_obj.translation.vector;
             let text = format!(
                 "object {} ({} points{}) at ({:.3}, {:.3}, {:.3})",
@@ -274,7 +286,7 @@ impl DesPanel {
                     .add(
                         egui::DragValue::new(&mut p.offset_u_m)
                             .speed(0.002)
-                            .range(-0.5..=0.5)
+                            .range(-OFFSET_RANGE_M..=OFFSET_RANGE_M)
                             .suffix(" m"),
                     )
                     .changed();
@@ -283,7 +295,7 @@ impl DesPanel {
                     .add(
                         egui::DragValue::new(&mut p.offset_v_m)
                             .speed(0.002)
-                            .range(-0.5..=0.5)
+                            .range(-OFFSET_RANGE_M..=OFFSET_RANGE_M)
                             .suffix(" m"),
                     )
                     .changed();
@@ -311,17 +323,20 @@ impl DesPanel {
     pub fn ui(&mut self, state: &mut ViewerState, ui: &mut egui::Ui) {
         ui.heading("Data-Efficient Strategy");
         // Another episode (or new layers) since the analysis: start over.
-        if self.des.is_some() && state.episode_revision != self.revision {
+        if self.des.is_some() && state.episode_revision() != self.revision {
             self.des = None;
             if self.showing_edited {
-                state.reference = None;
+                state.clear_reference();
             }
-            state.gizmo = None;
+            state.set_gizmo(None);
             self.showing_edited = false;
             self.status = Some("the episode changed: analyse again".into());
         }
         if ui
-            .add_enabled(state.episode.is_some(), egui::Button::new("Analyse scene"))
+            .add_enabled(
+                state.episode().is_some(),
+                egui::Button::new("Analyse scene"),
+            )
             .on_hover_text("table, objects, gripper and stages (needs labels or a foreground)")
             .clicked()
         {
@@ -333,17 +348,9 @@ impl DesPanel {
         let mut changed = false;
         if let Some(des) = &self.des {
             ui.small(
-                des.stages
+                des.stages()
                     .iter()
-                    .map(|s| {
-                        format!(
-                            "{} [{}, {}){}",
-                            stage_kind_name(s.kind),
-                            s.start,
-                            s.end,
-                            s.object.map_or(String::new(), |o| format!(" obj {o}"))
-                        )
-                    })
+                    .map(ToString::to_string)
                     .collect::<Vec<_>>()
                     .join(", "),
             );
@@ -387,16 +394,17 @@ impl DesPanel {
         }
     }
 
-    /// Export N sampled episodes next to the source file, as `umr augment` does.
+    /// Export N sampled episodes of the analysis next to the source file, as `umr augment`
+    /// does, on a worker thread.
     #[cfg(not(target_arch = "wasm32"))]
     fn export_ui(&mut self, state: &ViewerState, ui: &mut egui::Ui) {
-        let source = std::path::PathBuf::from(&state.source);
-        let folder = source.with_file_name(format!(
-            "{}_des",
-            source
-                .file_stem()
-                .map_or_else(|| "episode".into(), |s| s.to_string_lossy())
-        ));
+        use umr_core::fs::is_same_file;
+        let Some(des) = self.des.clone() else { return };
+        let source = std::path::PathBuf::from(state.source());
+        let stem = source
+            .file_stem()
+            .map_or_else(|| "episode".into(), |s| s.to_string_lossy().into_owned());
+        let folder = source.with_file_name(format!("{stem}_des"));
         ui.horizontal(|ui| {
             ui.add(
                 egui::DragValue::new(&mut self.export_count)
@@ -412,20 +420,33 @@ impl DesPanel {
                 ))
                 .clicked()
             {
-                let options = crate::commands::augment::AugmentOptions {
+                let options = umr_core::des::ExportOptions {
                     count: self.export_count,
                     seed: self.seed,
-                    config: DesConfig::default(),
                     out: folder.clone(),
+                    stem,
+                    source: source.display().to_string(),
                     compression: umr_core::episode::Compression::Deflated,
-                    force: true,
                 };
                 let (sender, receiver) = std::sync::mpsc::channel();
                 std::thread::spawn(move || {
-                    let stop = std::sync::atomic::AtomicBool::new(false);
-                    let report =
-                        crate::commands::augment::run(&source, &options, &mut |_, _| {}, &stop)
-                            .unwrap_or_else(|e| e.to_string());
+                    let paths = options.paths();
+                    if let Some(path) = paths.iter().find(|p| is_same_file(p, &source)) {
+                        let _ = sender.send(format!(
+                            "{}: refusing to overwrite the source demonstration",
+                            path.display()
+                        ));
+                        return;
+                    }
+                    let report = match umr_core::des::export(&des, &options, &mut |_| true) {
+                        Ok(summary) => format!(
+                            "exported {} episode(s) to {} ({} failed)",
+                            summary.report.episodes.len(),
+                            options.out.display(),
+                            summary.report.failed.len()
+                        ),
+                        Err(error) => error.to_string(),
+                    };
                     let _ = sender.send(report);
                 });
                 self.export = Some(receiver);

@@ -5,13 +5,18 @@
 use std::collections::VecDeque;
 use std::sync::{Arc, Mutex, PoisonError};
 
+/// Why the bytes of a file could not be had (what the browser or the drop handler said).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct ReadError(pub String);
+
 /// One file waiting to be opened: its name and its bytes, or why they could not be read.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct IncomingFile {
     /// Name shown in errors and as the episode's source.
     pub name: String,
     /// The file's bytes, or the read error.
-    pub bytes: Result<Vec<u8>, String>,
+    pub bytes: Result<Vec<u8>, ReadError>,
 }
 
 /// A queue of [`IncomingFile`]s shared between the viewer and whoever feeds it (cheap to clone).
@@ -29,7 +34,7 @@ pub struct FileInbox(Arc<Mutex<VecDeque<IncomingFile>>>);
 
 impl FileInbox {
     /// Queue a file.
-    pub fn push(&self, name: &str, bytes: Result<Vec<u8>, String>) {
+    pub fn push(&self, name: &str, bytes: Result<Vec<u8>, ReadError>) {
         self.0
             .lock()
             .unwrap_or_else(PoisonError::into_inner)

@@ -4,6 +4,27 @@
 
 use std::path::PathBuf;
 
+use umr_core::fs::{FileError, write_atomic};
+
+/// Why the list could not be saved.
+#[derive(Debug, thiserror::Error)]
+pub enum RecentError {
+    /// The config folder could not be created.
+    #[error("{}: cannot create the folder: {source}", folder.display())]
+    Folder {
+        /// The folder.
+        folder: PathBuf,
+        /// The operating-system error.
+        source: std::io::Error,
+    },
+    /// The list could not be serialised.
+    #[error("cannot serialise the recent files: {0}")]
+    Json(#[from] serde_json::Error),
+    /// The file could not be written.
+    #[error(transparent)]
+    Write(#[from] FileError),
+}
+
 /// Where the list is kept (`None` when no home or config directory is known, or in the browser).
 #[must_use]
 pub fn recent_path() -> Option<PathBuf> {
@@ -27,12 +48,15 @@ pub fn load() -> Vec<String> {
 }
 
 /// Remember `list` (temporary file, then rename).
-pub fn save(list: &[String]) -> Result<(), String> {
+pub fn save(list: &[String]) -> Result<(), RecentError> {
     let Some(path) = recent_path() else {
         return Ok(());
     };
-    let dir = path.parent().map(PathBuf::from).unwrap_or_default();
-    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let json = serde_json::to_vec_pretty(list).map_err(|e| e.to_string())?;
-    umr_core::episode::npz::write_file_atomic(&path, &json).map_err(|e| e.to_string())
+    let folder = path.parent().map(PathBuf::from).unwrap_or_default();
+    std::fs::create_dir_all(&folder).map_err(|source| RecentError::Folder {
+        folder: folder.clone(),
+        source,
+    })?;
+    let json = serde_json::to_vec_pretty(list)?;
+    Ok(write_atomic(&path, &json)?)
 }

@@ -7,7 +7,7 @@
 use std::sync::Arc;
 
 use umr_core::episode::Episode;
-use umr_core::segmentation::{Segmentation, TeacherConfig, TeacherRun};
+use umr_core::segmentation::{Segmentation, SegmentationError, TeacherConfig, TeacherRun};
 
 /// What a poll of the job found.
 #[derive(Debug)]
@@ -22,17 +22,19 @@ pub enum JobState {
 
 #[cfg(not(target_arch = "wasm32"))]
 mod imp {
+    /// Frames per step: small, so that Cancel is quick.
+    const FRAMES_PER_STEP: usize = 4;
+
     use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
     use std::sync::{Arc, mpsc};
 
     use super::{Episode, JobState, TeacherConfig, TeacherRun};
-    use umr_core::segmentation::Segmentation;
 
     pub struct Inner {
         done: Arc<AtomicUsize>,
         total: usize,
         cancel: Arc<AtomicBool>,
-        result: mpsc::Receiver<Option<Segmentation>>,
+        result: mpsc::Receiver<JobState>,
     }
 
     impl Inner {
@@ -43,19 +45,25 @@ mod imp {
             let total = episode.frames();
             let (worker_done, worker_cancel) = (Arc::clone(&done), Arc::clone(&cancel));
             std::thread::spawn(move || {
-                let mut run = TeacherRun::new(episode, config);
-                loop {
-                    if worker_cancel.load(Ordering::Relaxed) {
-                        let _ = send.send(None);
+                let mut run = match TeacherRun::new(episode, config) {
+                    Ok(run) => run,
+                    Err(error) => {
+                        let _ = send.send(JobState::Stopped(error.to_string()));
                         return;
                     }
-                    let finished = run.step(4);
+                };
+                loop {
+                    if worker_cancel.load(Ordering::Relaxed) {
+                        let _ = send.send(JobState::Stopped("cancelled".into()));
+                        return;
+                    }
+                    let finished = run.step(FRAMES_PER_STEP);
                     worker_done.store(run.progress().0, Ordering::Relaxed);
                     if finished {
                         break;
                     }
                 }
-                let _ = send.send(Some(run.finish()));
+                let _ = send.send(JobState::Finished(Box::new(run.finish())));
             });
             Self {
                 done,
@@ -67,8 +75,7 @@ mod imp {
 
         pub fn poll(&mut self) -> JobState {
             match self.result.try_recv() {
-                Ok(Some(segmentation)) => JobState::Finished(Box::new(segmentation)),
-                Ok(None) => JobState::Stopped("cancelled".into()),
+                Ok(state) => state,
                 Err(mpsc::TryRecvError::Empty) => {
                     JobState::Running(self.done.load(Ordering::Relaxed), self.total)
                 }
@@ -100,11 +107,14 @@ mod imp {
 
     impl Inner {
         pub fn start(episode: Arc<Episode>, config: TeacherConfig) -> Self {
-            let run = TeacherRun::new(episode, config);
-            let per_frame = run.comotion_queries() / run.progress().1.max(1);
+            // The config was validated by `SegmentJob::start`.
+            let run = TeacherRun::new(episode, config).ok();
+            let per_frame = run
+                .as_ref()
+                .map_or(1, |r| r.comotion_queries() / r.progress().1.max(1));
             Self {
                 frames_per_poll: (QUERIES_PER_POLL / per_frame.max(1)).max(1),
-                run: Some(run),
+                run,
             }
         }
 
@@ -139,12 +149,19 @@ pub struct SegmentJob {
 
 impl SegmentJob {
     /// Start segmenting `episode`.
-    #[must_use]
-    pub fn start(episode: Arc<Episode>, episode_revision: u64, config: TeacherConfig) -> Self {
-        Self {
+    ///
+    /// # Errors
+    /// [`SegmentationError::Config`] for a setting outside its range.
+    pub fn start(
+        episode: Arc<Episode>,
+        episode_revision: u64,
+        config: TeacherConfig,
+    ) -> Result<Self, SegmentationError> {
+        config.validate()?;
+        Ok(Self {
             episode_revision,
             inner: imp::Inner::start(episode, config),
-        }
+        })
     }
 
     /// Progress, or the result.

@@ -3,6 +3,8 @@
 
 use serde::Serialize;
 
+use crate::error::ConfigError;
+
 /// Settings of scene analysis, stage finding, sampling and the checks of an edited episode.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DesConfig {
@@ -58,6 +60,87 @@ pub struct DesConfig {
     pub step_margin_rad: f64,
     /// Minimum gap between the footprints of two objects at their edited poses (5 mm).
     pub object_gap_m: f64,
+}
+
+impl DesConfig {
+    /// Check every setting against the range it is defined on; the first one outside it.
+    ///
+    /// ```
+    /// use umr_core::des::DesConfig;
+    /// assert!(DesConfig::default().validate().is_ok());
+    /// let bad = DesConfig { yaw_rad: -1.0, ..DesConfig::default() };
+    /// assert_eq!(bad.validate().unwrap_err().to_string(), "yaw_rad must be a finite angle >= 0, not -1");
+    /// ```
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let distance = |v: f64| v.is_finite() && v >= 0.0;
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        ConfigError::check(
+            "translate_m",
+            self.translate_m,
+            distance(self.translate_m),
+            "a finite distance >= 0",
+        )?;
+        ConfigError::check(
+            "yaw_rad",
+            self.yaw_rad,
+            distance(self.yaw_rad),
+            "a finite angle >= 0",
+        )?;
+        ConfigError::check(
+            "max_attempts",
+            self.max_attempts,
+            self.max_attempts >= 1,
+            "at least 1",
+        )?;
+        ConfigError::check(
+            "foreground_threshold",
+            self.foreground_threshold,
+            (0.0..=1.0).contains(&self.foreground_threshold),
+            "within [0, 1]",
+        )?;
+        let distances_f32 = [
+            ("cluster_spacings", self.cluster_spacings),
+            ("min_cluster_m", self.min_cluster_m),
+            ("match_spacings", self.match_spacings),
+            ("min_match_m", self.min_match_m),
+            ("gripper_match_m", self.gripper_match_m),
+        ];
+        for (field, value) in distances_f32 {
+            ConfigError::check(field, value, positive(f64::from(value)), "a number > 0")?;
+        }
+        let distances = [
+            ("min_height_m", self.min_height_m),
+            ("support_gap_m", self.support_gap_m),
+            ("clearance_m", self.clearance_m),
+            ("step_margin_m", self.step_margin_m),
+            ("step_margin_rad", self.step_margin_rad),
+            ("object_gap_m", self.object_gap_m),
+        ];
+        for (field, value) in distances {
+            ConfigError::check(field, value, distance(value), "a finite distance >= 0")?;
+        }
+        let scales = [
+            ("skill_radius_m", self.skill_radius_m),
+            ("grasp_reach_m", self.grasp_reach_m),
+            ("attached_motion_m", self.attached_motion_m),
+            ("step_scale", self.step_scale),
+        ];
+        for (field, value) in scales {
+            ConfigError::check(field, value, positive(value), "a number > 0")?;
+        }
+        ConfigError::check(
+            "min_object_points",
+            self.min_object_points,
+            self.min_object_points >= 1,
+            "at least 1",
+        )?;
+        ConfigError::check(
+            "attached_fraction",
+            self.attached_fraction,
+            self.attached_fraction > 0.0 && self.attached_fraction <= 1.0,
+            "within (0, 1]",
+        )
+    }
 }
 
 impl Default for DesConfig {

@@ -16,14 +16,15 @@
 //! `C_t`; background points not at all. Point i of an edited frame is point i of the source
 //! frame moved, so per-point layers carry over.
 
-use std::collections::BTreeMap;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-
+use super::classes::PointClass;
 use super::config::DesConfig;
-use super::scene::{Footprint, PointClass, Scene};
-use super::stages::{Stage, StageKind};
+use super::footprint::Footprint;
+use super::scene::Scene;
+use super::stages::Stage;
 use crate::geometry::Pose;
+use crate::geometry::point_frames::transform_point;
 use crate::geometry::se3::{rotation_distance_rad, translation_distance_m};
 
 /// Why a perturbation was rejected (the keys of `rejections` in `des.json`).
@@ -320,12 +321,6 @@ pub fn edit(
 pub fn move_frame_points(scene: &Scene, edit: &Edit, t: usize, points: &mut [[f32; 3]]) {
     let n = points.len();
     let classes = &scene.classes[t * n..(t + 1) * n];
-    let apply = |pose: &Pose, p: [f32; 3]| -> [f32; 3] {
-        let m = pose * Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-        // Back to the clouds' own precision.
-        #[allow(clippy::cast_possible_truncation)]
-        [m.x as f32, m.y as f32, m.z as f32]
-    };
     for (p, class) in points.iter_mut().zip(classes) {
         let pose = match class {
             PointClass::Background => continue,
@@ -333,21 +328,7 @@ pub fn move_frame_points(scene: &Scene, edit: &Edit, t: usize, points: &mut [[f3
             PointClass::Object(j) => &edit.object_corrections[*j][t],
         };
         if !is_identity(pose) {
-            *p = apply(pose, *p);
+            *p = transform_point(pose, *p);
         }
-    }
-}
-
-/// Count of rejections by reason name.
-pub type Rejections = BTreeMap<&'static str, usize>;
-
-/// Stage kind names, for reports.
-#[must_use]
-pub fn stage_kind_name(kind: StageKind) -> &'static str {
-    match kind {
-        StageKind::Motion => "motion",
-        StageKind::Grasp => "grasp",
-        StageKind::Carry => "carry",
-        StageKind::Place => "place",
     }
 }

@@ -12,33 +12,47 @@
 //! W T_{E',t} = H'_obj H_obj⁻¹ · W T_{E,t}        (eq. 13, inside the object's interaction)
 //! ```
 
+pub mod attachment;
+pub mod classes;
 pub mod config;
 pub mod edit;
+pub mod export;
+pub mod footprint;
+pub mod foreground;
+pub mod objects;
 pub mod perturbation;
+pub mod reference_frame;
+pub mod report;
 pub mod scene;
 pub mod stages;
 pub mod table;
+pub mod tracking;
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use serde::Serialize;
-
+pub use classes::PointClass;
 pub use config::DesConfig;
 pub use edit::{Edit, Rejection};
+pub use export::{ExportError, ExportEvent, ExportOptions, ExportSummary, export};
+pub use objects::SceneObject;
 pub use perturbation::PlanarPerturbation;
-pub use scene::{PointClass, Scene};
+pub use report::{DesReport, EpisodeReport, FailedDraw, ObjectReport};
+pub use scene::Scene;
 pub use stages::{Stage, StageKind};
+pub use tracking::Carry;
 
-use crate::episode::subsample::SplitMix64;
 use crate::episode::{Episode, EpisodeParts};
-use crate::error::EpisodeErrorKind;
+use crate::error::{ConfigError, EpisodeErrorKind};
 use crate::geometry::Pose;
-use crate::geometry::se3::to_rows;
+use crate::rng::SplitMix64;
 
 /// Why DES could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum DesError {
+    /// A setting outside its range.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
     /// The episode has no frame or no point.
     #[error("the episode has no points")]
     Empty,
@@ -82,82 +96,74 @@ pub enum DesError {
     Episode(#[from] EpisodeErrorKind),
 }
 
-/// A source demonstration analysed for DES.
+/// A source demonstration analysed for DES. Its parts are read through methods: the scene's
+/// per-point classes are indexed by the source's frames and points, so they stay together.
 pub struct Des {
-    /// The source.
-    pub source: Arc<Episode>,
-    /// Its scene.
-    pub scene: Scene,
-    /// Its stages.
-    pub stages: Vec<Stage>,
-    /// The settings.
-    pub config: DesConfig,
+    source: Arc<Episode>,
+    scene: Scene,
+    stages: Vec<Stage>,
+    config: DesConfig,
 }
 
 /// One augmented demonstration, in memory: what differs from the source (the points and the
 /// end-effector poses); everything else is the source's. [`Des::episode`] makes a whole
-/// [`Episode`] of it, to write.
+/// [`Episode`] of it, to write. Only [`Des::augment`] makes one, so its perturbations are one
+/// per object of the scene it came from.
 #[derive(Debug, Clone)]
 pub struct Augmentation {
+    points: Vec<[f32; 3]>,
+    seed: u64,
+    planar: Vec<PlanarPerturbation>,
+    perturbations: Vec<Pose>,
+    edit: Edit,
+    rejections: BTreeMap<String, usize>,
+}
+
+impl Augmentation {
     /// The edited points, frame-major (T·N), point i of each frame moved from the source's.
-    pub points: Vec<[f32; 3]>,
+    #[must_use]
+    pub fn points(&self) -> &[[f32; 3]] {
+        &self.points
+    }
+
     /// The seed it was drawn from.
-    pub seed: u64,
+    #[must_use]
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
     /// The accepted perturbation of each object, in table coordinates.
-    pub planar: Vec<PlanarPerturbation>,
-    /// The accepted perturbation of each object.
-    pub perturbations: Vec<Pose>,
+    #[must_use]
+    pub fn planar(&self) -> &[PlanarPerturbation] {
+        &self.planar
+    }
+
+    /// The accepted perturbation `H'_obj H_obj⁻¹` of each object, indexed by object id.
+    #[must_use]
+    pub fn perturbations(&self) -> &[Pose] {
+        &self.perturbations
+    }
+
     /// The edit.
-    pub edit: Edit,
+    #[must_use]
+    pub fn edit(&self) -> &Edit {
+        &self.edit
+    }
+
     /// Rejected draws before it, by reason.
-    pub rejections: BTreeMap<String, usize>,
-}
-
-/// An object in `des.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct ObjectReport {
-    /// Object id.
-    pub id: usize,
-    /// Centroid in the reference frame (world, m).
-    pub centroid: [f64; 3],
-    /// `H'_obj H_obj⁻¹`, 4×4 row-major.
-    pub perturbation: [[f64; 4]; 4],
-}
-
-/// A stage in `des.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct StageReport {
-    /// `motion`, `grasp`, `carry` or `place`.
-    pub kind: StageKind,
-    /// First frame.
-    pub start: usize,
-    /// One past the last frame.
-    pub end: usize,
-    /// The stage's object, `null` for free space or the table.
-    pub object: Option<usize>,
-}
-
-/// One episode in `des.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct EpisodeReport {
-    /// File name written.
-    pub file: String,
-    /// Seed.
-    pub seed: u64,
-    /// Objects and their perturbations.
-    pub objects: Vec<ObjectReport>,
-    /// Stages.
-    pub stages: Vec<StageReport>,
-    /// Rejected draws by reason.
-    pub rejections: BTreeMap<String, usize>,
+    #[must_use]
+    pub fn rejections(&self) -> &BTreeMap<String, usize> {
+        &self.rejections
+    }
 }
 
 impl Des {
     /// Analyse `source`.
     ///
     /// # Errors
-    /// See [`Scene::analyse`].
+    /// [`DesError::Config`] for a setting outside its range; see [`Scene::analyse`].
     pub fn new(source: Arc<Episode>, config: DesConfig) -> Result<Self, DesError> {
+        config.validate()?;
         let scene = Scene::analyse(&source, &config)?;
         let stages = stages::find_stages(&scene, source.world_from_ee(), &config);
         Ok(Self {
@@ -166,6 +172,30 @@ impl Des {
             stages,
             config,
         })
+    }
+
+    /// The source demonstration.
+    #[must_use]
+    pub fn source(&self) -> &Arc<Episode> {
+        &self.source
+    }
+
+    /// Its scene: table, objects, carries and the class of every point.
+    #[must_use]
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Its stages, tiling `[0, T)`.
+    #[must_use]
+    pub fn stages(&self) -> &[Stage] {
+        &self.stages
+    }
+
+    /// The settings it was analysed with.
+    #[must_use]
+    pub fn config(&self) -> &DesConfig {
+        &self.config
     }
 
     /// The world left-multipliers of planar perturbations, one per object.
@@ -293,38 +323,5 @@ impl Des {
             attempts: self.config.max_attempts,
             rejections,
         })
-    }
-
-    /// The `des.json` entry of an augmentation written as `file`.
-    #[must_use]
-    pub fn report(&self, augmentation: &Augmentation, file: &str) -> EpisodeReport {
-        EpisodeReport {
-            file: file.to_string(),
-            seed: augmentation.seed,
-            objects: self
-                .scene
-                .objects
-                .iter()
-                .map(|o| {
-                    let c = o.world_from_obj.translation.vector;
-                    ObjectReport {
-                        id: o.id,
-                        centroid: [c.x, c.y, c.z],
-                        perturbation: to_rows(&augmentation.perturbations[o.id]),
-                    }
-                })
-                .collect(),
-            stages: self
-                .stages
-                .iter()
-                .map(|s| StageReport {
-                    kind: s.kind,
-                    start: s.start,
-                    end: s.end,
-                    object: s.object,
-                })
-                .collect(),
-            rejections: augmentation.rejections.clone(),
-        }
     }
 }

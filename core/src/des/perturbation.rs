@@ -10,16 +10,8 @@
 use nalgebra::{Translation3, Unit, UnitQuaternion, Vector3};
 
 use super::table::TablePlane;
-use crate::episode::subsample::SplitMix64;
 use crate::geometry::Pose;
-
-/// A uniform draw in `[0, 1)`.
-pub fn unit(rng: &mut SplitMix64) -> f64 {
-    // 53 random bits, exactly representable.
-    #[allow(clippy::cast_precision_loss)]
-    let v = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-    v
-}
+use crate::rng::SplitMix64;
 
 /// The perturbation moving an object at `centroid` by `offset_m` (world) and turning it by
 /// `yaw_rad` about `axis` through its centroid.
@@ -60,9 +52,9 @@ impl PlanarPerturbation {
     /// Draw one (see the module docs).
     #[must_use]
     pub fn sample(rng: &mut SplitMix64, radius_m: f64, yaw_rad: f64) -> Self {
-        let r = radius_m * unit(rng).sqrt();
-        let phi = std::f64::consts::TAU * unit(rng);
-        let theta = yaw_rad * (2.0 * unit(rng) - 1.0);
+        let r = radius_m * rng.next_f64().sqrt();
+        let phi = std::f64::consts::TAU * rng.next_f64();
+        let theta = yaw_rad * (2.0 * rng.next_f64() - 1.0);
         Self {
             offset_u_m: r * phi.cos(),
             offset_v_m: r * phi.sin(),

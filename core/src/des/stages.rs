@@ -15,7 +15,8 @@
 use serde::Serialize;
 
 use super::config::DesConfig;
-use super::scene::{Footprint, Scene, distance_to_object};
+use super::footprint::{Footprint, distance_to_object};
+use super::scene::Scene;
 use crate::geometry::Pose;
 
 /// What a stage is.
@@ -44,6 +45,30 @@ pub struct Stage {
     /// The object a grasp belongs to, the object a place rests on (`None`: the table), the
     /// object a carry holds; `None` for free-space motion.
     pub object: Option<usize>,
+}
+
+impl StageKind {
+    /// The name `des.json` gives the kind (`motion`, `grasp`, `carry`, `place`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Motion => "motion",
+            Self::Grasp => "grasp",
+            Self::Carry => "carry",
+            Self::Place => "place",
+        }
+    }
+}
+
+impl std::fmt::Display for Stage {
+    /// `kind[start,end)`, and ` obj j` for a stage that belongs to an object.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}[{},{})", self.kind.name(), self.start, self.end)?;
+        match self.object {
+            Some(j) => write!(f, " obj {j}"),
+            None => Ok(()),
+        }
+    }
 }
 
 impl Stage {

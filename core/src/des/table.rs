@@ -6,7 +6,16 @@
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector2, Vector3};
 
-use crate::episode::subsample::SplitMix64;
+use crate::rng::SplitMix64;
+
+/// Planes drawn by RANSAC.
+pub const RANSAC_SAMPLES: usize = 256;
+/// Largest angle (degrees) between the table's normal and the world's vertical axis.
+pub const MAX_TILT_DEG: f64 = 30.0;
+/// A plane must hold at least one in this many points (10 %).
+pub const MIN_INLIER_SHARE_INVERSE: usize = 10;
+/// The extent is the box between these quantiles of the inliers' plane coordinates.
+pub const EXTENT_PERCENTILES: (f64, f64) = (0.01, 0.99);
 
 /// A plane with its extent.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,21 +45,19 @@ impl TablePlane {
             Vector3::new(f64::from(q[0]), f64::from(q[1]), f64::from(q[2]))
         };
         let mut rng = SplitMix64::new(seed);
-        let n = points.len() as u64;
+        let mut draw = || rng.index(points.len()).map(p);
         let mut best: Option<(usize, Vector3<f64>, f64)> = None;
-        for _ in 0..256 {
-            let (a, b, c) = (
-                p(rng.below(n) as usize),
-                p(rng.below(n) as usize),
-                p(rng.below(n) as usize),
-            );
+        for _ in 0..RANSAC_SAMPLES {
+            let (Some(a), Some(b), Some(c)) = (draw(), draw(), draw()) else {
+                return None;
+            };
             let Some(mut normal) = (b - a).cross(&(c - a)).try_normalize(1e-12) else {
                 continue;
             };
             if normal.z < 0.0 {
                 normal = -normal;
             }
-            if normal.z < 30f64.to_radians().cos() {
+            if normal.z < MAX_TILT_DEG.to_radians().cos() {
                 continue;
             }
             let offset = normal.dot(&a);
@@ -62,7 +69,7 @@ impl TablePlane {
             }
         }
         let (count, normal, offset) = best?;
-        if count * 10 < points.len() {
+        if count * MIN_INLIER_SHARE_INVERSE < points.len() {
             return None;
         }
         let inliers: Vec<Vector3<f64>> = (0..points.len())
@@ -83,7 +90,7 @@ impl TablePlane {
         if refined.z < 0.0 {
             refined = -refined;
         }
-        let normal = if refined.z >= 30f64.to_radians().cos() {
+        let normal = if refined.z >= MAX_TILT_DEG.to_radians().cos() {
             refined
         } else {
             normal
@@ -100,7 +107,7 @@ impl TablePlane {
                 let i = ((values.len() - 1) as f64 * q).round() as usize;
                 values[i]
             };
-            (at(0.01), at(0.99))
+            (at(EXTENT_PERCENTILES.0), at(EXTENT_PERCENTILES.1))
         };
         let (mut us, mut vs): (Vec<f64>, Vec<f64>) =
             inliers.iter().map(|q| (u.dot(q), v.dot(q))).unzip();

@@ -1,66 +1,12 @@
 //! A summary of an episode, as `umr info` prints it: frame and point counts, duration, gripper
-//! events (crossings of 0.5), end-effector path length and the bounding box of all points.
+//! events (crossings of 0.5, [`super::gripper`]), end-effector path length and the bounding box
+//! of all points.
 
 use serde::Serialize;
 
+use super::gripper::{GripperEvent, gripper_events};
 use super::model::Episode;
 use crate::geometry::se3::translation_distance_m;
-
-/// Gripper threshold: a value ≥ 0.5 is closed.
-pub const GRIPPER_CLOSED_THRESHOLD: f64 = 0.5;
-
-/// Direction of a gripper event.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum GripperEventKind {
-    /// The command crossed 0.5 upwards.
-    Close,
-    /// The command crossed 0.5 downwards.
-    Open,
-}
-
-/// A gripper event at the first frame of the new state.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct GripperEvent {
-    /// Frame index (0-based).
-    pub frame: usize,
-    /// Close or open.
-    pub kind: GripperEventKind,
-}
-
-/// Gripper events: frame `t` is an event when `g[t-1]` and `g[t]` lie on different sides of 0.5.
-///
-/// ```
-/// use umr_core::episode::summary::{gripper_events, GripperEventKind};
-/// let events = gripper_events(&[0.0, 0.2, 0.9, 1.0, 0.1]);
-/// assert_eq!(events.len(), 2);
-/// assert_eq!((events[0].frame, events[0].kind), (2, GripperEventKind::Close));
-/// assert_eq!((events[1].frame, events[1].kind), (4, GripperEventKind::Open));
-/// ```
-#[must_use]
-pub fn gripper_events(gripper: &[f64]) -> Vec<GripperEvent> {
-    gripper
-        .windows(2)
-        .enumerate()
-        .filter_map(|(i, w)| {
-            let (was, is) = (
-                w[0] >= GRIPPER_CLOSED_THRESHOLD,
-                w[1] >= GRIPPER_CLOSED_THRESHOLD,
-            );
-            match (was, is) {
-                (false, true) => Some(GripperEvent {
-                    frame: i + 1,
-                    kind: GripperEventKind::Close,
-                }),
-                (true, false) => Some(GripperEvent {
-                    frame: i + 1,
-                    kind: GripperEventKind::Open,
-                }),
-                _ => None,
-            }
-        })
-        .collect()
-}
 
 /// What `umr info` reports.
 #[derive(Debug, Clone, PartialEq, Serialize)]

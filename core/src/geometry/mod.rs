@@ -8,6 +8,7 @@ pub mod action10;
 pub mod conjugation;
 pub mod ego_trajectory;
 pub mod horizon;
+pub mod plane;
 pub mod point_frames;
 pub mod rot6d;
 pub mod se3;

@@ -22,10 +22,20 @@
 //! `atan2` on the unit quaternion, so `log` is accurate at rotations of 1e-9 rad and within
 //! 1e-6 rad of π.
 //!
+//! The adjoint maps twists through a pose, the infinitesimal form of the conjugation that links
+//! World Flow and Ego Trajectory (eq. 5), `g · exp(ξ) · g⁻¹ = exp(Adj_g ξ)`:
+//!
+//! ```text
+//!   Adj_(R, t) = [ R   [t]× R ]
+//!                [ 0     R    ]      (acting on ξ = [ρ; ω])
+//! ```
+//!
 //! Distances (paper Section III-B): translation `|t_A − t_B|` in metres and rotation
 //! `angle(R_Aᵀ R_B)` in radians.
 
-use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{
+    Isometry3, Matrix3, Matrix6, Quaternion, Translation3, UnitQuaternion, Vector3, Vector6,
+};
 
 /// A rigid transform `target_from_source` in double precision.
 pub type Pose = Isometry3<f64>;
@@ -139,6 +149,27 @@ pub fn log(pose: &Pose) -> Vector6<f64> {
     let v_inv = Matrix3::identity() - w * 0.5 + w * w * c;
     let rho = v_inv * pose.translation.vector;
     Vector6::new(rho.x, rho.y, rho.z, omega.x, omega.y, omega.z)
+}
+
+/// The adjoint `Adj_g` of a pose, acting on twists `ξ = [ρ; ω]` (see the module docs).
+///
+/// ```
+/// use nalgebra::{Isometry3, Vector3, Vector6};
+/// use umr_core::geometry::se3::{adjoint, exp};
+/// let g = Isometry3::new(Vector3::new(0.3, -0.1, 0.2), Vector3::new(0.2, 0.4, -0.3));
+/// let xi = Vector6::new(0.1, 0.0, -0.2, 0.3, 0.1, 0.0);
+/// let d = (g * exp(&xi) * g.inverse()).to_homogeneous() - exp(&(adjoint(&g) * xi)).to_homogeneous();
+/// assert!(d.abs().max() < 1e-12);
+/// ```
+#[must_use]
+pub fn adjoint(pose: &Pose) -> Matrix6<f64> {
+    let r = pose.rotation.to_rotation_matrix().into_inner();
+    let tr = hat_so3(&pose.translation.vector) * r;
+    let mut out = Matrix6::zeros();
+    out.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
+    out.fixed_view_mut::<3, 3>(0, 3).copy_from(&tr);
+    out.fixed_view_mut::<3, 3>(3, 3).copy_from(&r);
+    out
 }
 
 /// Inverse transform: `a_from_b = inverse(b_from_a)`.

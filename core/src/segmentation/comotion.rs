@@ -19,12 +19,15 @@
 //! grasp or a release inside the window does not cancel it, and `e_mov` starts at g = 0.15.
 //!
 //! Only the n largest values matter, so a residual that provably cannot reach them is bounded
-//! or not asked at all ([`co_motion_frame_counted`]); g stays bit for bit the same.
+//! or not asked at all ([`co_motion_frame_counted`]); g stays bit for bit the same. The kernel,
+//! its bounds and the plain reference stay in this one file (about 460 lines): the argument
+//! that the shortcuts are safe runs through all of them.
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::config::{Aggregation, TeacherConfig};
-use super::nearest::{CloudTree, spatial_order};
+use crate::cloud::nearest::CloudTree;
+use crate::cloud::spatial_order::spatial_order;
 use crate::episode::Episode;
 use crate::geometry::Pose;
 

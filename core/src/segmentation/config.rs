@@ -3,6 +3,8 @@
 
 use serde::Serialize;
 
+use crate::error::ConfigError;
+
 /// How g aggregates the weighted gaps of the offsets of one point (eq. 7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum Aggregation {
@@ -74,6 +76,82 @@ impl Default for TeacherConfig {
 }
 
 impl TeacherConfig {
+    /// Check every setting against the range it is defined on; the first one outside it.
+    ///
+    /// ```
+    /// use umr_core::segmentation::TeacherConfig;
+    /// assert!(TeacherConfig::default().validate().is_ok());
+    /// let none = TeacherConfig { offsets: vec![0], ..TeacherConfig::default() };
+    /// assert_eq!(none.validate().unwrap_err().field, "offsets");
+    /// ```
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let offsets = format!("{:?}", self.offsets);
+        ConfigError::check(
+            "offsets",
+            &offsets,
+            self.offsets.iter().any(|&k| k != 0),
+            "a list with at least one non-zero offset",
+        )?;
+        ConfigError::check(
+            "offsets",
+            &offsets,
+            self.offsets.iter().all(|k| k.unsigned_abs() <= 1 << 20),
+            "offsets of at most 2^20 frames",
+        )?;
+        ConfigError::check(
+            "epsilon_m",
+            self.epsilon_m,
+            positive(self.epsilon_m),
+            "a distance > 0",
+        )?;
+        ConfigError::check(
+            "rotation_scale_m",
+            self.rotation_scale_m,
+            self.rotation_scale_m.is_finite() && self.rotation_scale_m >= 0.0,
+            "a finite distance >= 0",
+        )?;
+        ConfigError::check(
+            "motion_floor_m",
+            self.motion_floor_m,
+            self.motion_floor_m.is_finite(),
+            "a finite distance",
+        )?;
+        ConfigError::check(
+            "motion_softness_m",
+            self.motion_softness_m,
+            positive(self.motion_softness_m),
+            "a distance > 0",
+        )?;
+        if let Aggregation::MeanOfLargest(n) = self.aggregation {
+            ConfigError::check("aggregation", n, n >= 1, "the mean of at least 1 value")?;
+        }
+        ConfigError::check(
+            "g_low",
+            self.g_low,
+            self.g_low.is_finite() && self.g_high.is_finite() && self.g_low <= self.g_high,
+            "finite and at most g_high",
+        )?;
+        ConfigError::check(
+            "reach_m",
+            self.reach_m,
+            positive(self.reach_m),
+            "a distance > 0",
+        )?;
+        ConfigError::check(
+            "proximity_spacings",
+            self.proximity_spacings,
+            positive(self.proximity_spacings),
+            "a number > 0",
+        )?;
+        ConfigError::check(
+            "sweep_rest_m",
+            self.sweep_rest_m,
+            self.sweep_rest_m.is_finite() && self.sweep_rest_m >= 0.0,
+            "a finite distance >= 0",
+        )
+    }
+
     /// The signed offsets, `−k` and `+k` for every configured k (deduplicated, no 0).
     #[must_use]
     pub fn signed_offsets(&self) -> Vec<i64> {

@@ -1,7 +1,8 @@
 //! The four foreground cues and their fusion (paper eq. 8), from g and the gripper.
 //!
 //! * `e_mov = smoothstep(g_low, g_high, g)`: co-motion.
-//! * The object held in a carry (a run of frames with the gripper closed, `[c, o)`) is what
+//! * The object held in a carry (a closed run of the gripper, `[c, o)`,
+//!   [`crate::episode::gripper::closed_runs`]) is what
 //!   co-moves with the end-effector there: the union `H` over the carry of the points with
 //!   `e_mov ≥ ½` within reach of the grip site, in end-effector coordinates, kept only where
 //!   the scene already had a point before the end-effector arrived (seen from the grasp pose).
@@ -24,11 +25,10 @@
 
 use super::comotion::{EgoClouds, PointTransform};
 use super::config::TeacherConfig;
-use super::nearest::{CloudTree, median_spacing_m};
+use crate::cloud::nearest::CloudTree;
+use crate::cloud::spacing::frames_spacing_m;
+use crate::episode::gripper::closed_runs;
 use crate::geometry::se3::translation_distance_m;
-
-/// Gripper commands at or above this are closed.
-pub const CLOSED: f64 = crate::episode::summary::GRIPPER_CLOSED_THRESHOLD;
 
 /// Hermite smoothstep of `x` between `lo` and `hi`, in [0, 1].
 #[must_use]
@@ -56,27 +56,6 @@ pub fn fuse(scores: &[f32]) -> f32 {
         .product::<f32>()
 }
 
-/// Runs of closed-gripper frames `[c, o)`, in order.
-#[must_use]
-pub fn carries(gripper: &[f64]) -> Vec<(usize, usize)> {
-    let mut out = Vec::new();
-    let mut start = None;
-    for (t, &g) in gripper.iter().enumerate() {
-        match (start, g >= CLOSED) {
-            (None, true) => start = Some(t),
-            (Some(c), false) => {
-                out.push((c, t));
-                start = None;
-            }
-            _ => {}
-        }
-    }
-    if let Some(c) = start {
-        out.push((c, gripper.len()));
-    }
-    out
-}
-
 /// Per-point cue scores, frame-major (T·N each).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Cues {
@@ -98,18 +77,7 @@ fn proximity(distance_m: f32, scale_m: f32) -> f32 {
 /// nearest-neighbour distance (1 cm when there are no points).
 #[must_use]
 pub fn sampling_spacing_m(clouds: &EgoClouds) -> f32 {
-    let frames = clouds.frames();
-    let step = (frames / 8).max(1);
-    let mut spacings: Vec<f32> = (0..frames)
-        .step_by(step)
-        .filter_map(|t| median_spacing_m(&clouds.clouds[t], 2048))
-        .collect();
-    if spacings.is_empty() {
-        return 0.01;
-    }
-    let mid = spacings.len() / 2;
-    let (_, median, _) = spacings.select_nth_unstable_by(mid, f32::total_cmp);
-    *median
+    frames_spacing_m(&clouds.clouds)
 }
 
 /// The part of `held` (end-effector coordinates of what co-moves during the carry that starts
@@ -174,9 +142,10 @@ pub fn cues(clouds: &EgoClouds, g: &[f32], gripper: &[f64], config: &TeacherConf
     };
     let scale = (sampling_spacing_m(clouds) * config.proximity_spacings as f32).max(1e-4);
     let reach = config.reach_m as f32;
-    let carries = carries(gripper);
+    let carries = closed_runs(gripper);
     let poses = &clouds.world_from_ee;
-    for (j, &(c, o)) in carries.iter().enumerate() {
+    for (j, run) in carries.iter().enumerate() {
+        let (c, o) = (run.close, run.open);
         // What the gripper holds, in end-effector coordinates, and where it sweeps in W.
         let mut held = Vec::new();
         let mut swept = Vec::new();
@@ -208,8 +177,8 @@ pub fn cues(clouds: &EgoClouds, g: &[f32], gripper: &[f64], config: &TeacherConf
             .map(|(_, world)| world)
             .collect();
         let swept_tree = CloudTree::new(&swept);
-        let before = if j == 0 { 0 } else { carries[j - 1].1 };
-        let after = carries.get(j + 1).map_or(frames, |next| next.0);
+        let before = if j == 0 { 0 } else { carries[j - 1].open };
+        let after = carries.get(j + 1).map_or(frames, |next| next.close);
         let grasp_from_world = PointTransform::new(&grasp_pose.inverse());
         let release_from_world = PointTransform::new(&release_pose.inverse());
         let frame_cues = |t: usize| {

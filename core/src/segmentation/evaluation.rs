@@ -7,7 +7,7 @@
 
 use serde::Serialize;
 
-use super::cues::carries;
+use crate::episode::gripper::{closed_runs, is_closed};
 
 /// Which labels play which role; any label not listed is background.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -93,18 +93,13 @@ pub fn evaluate(
     threshold: f64,
 ) -> SegmentationScores {
     let frames = gripper.len();
-    let carries = carries(gripper);
-    let first_close = carries.first().map_or(frames, |c| c.0);
-    let last_open = carries.last().map_or(frames, |c| c.1);
+    let carries = closed_runs(gripper);
+    let first_close = carries.first().map_or(frames, |c| c.close);
+    let last_open = carries.last().map_or(frames, |c| c.open);
     let names = ["pooled", "pre_grasp", "carried", "post_release"];
     let mut counts: [Counts; 4] = Default::default();
     for (t, &command) in gripper.iter().enumerate() {
-        let phases = [
-            true,
-            t < first_close,
-            command >= super::cues::CLOSED,
-            t >= last_open,
-        ];
+        let phases = [true, t < first_close, is_closed(command), t >= last_open];
         for (p, &inside) in phases.iter().enumerate() {
             if inside {
                 counts[p].frames += 1;

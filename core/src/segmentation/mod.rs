@@ -7,15 +7,13 @@
 //! `g = agg_k w_{t,k} (d_sta − d_mov) / (d_sta + d_mov + ε)` (eq. 7, [`comotion`]) becomes the
 //! cue `e_mov`; approach, contact and tool-sweep cues come from the gripper's carries
 //! ([`cues`]); they fuse into `q = 1 − Π_r (1 − e_r)` (eq. 8). [`teacher`] runs it all,
-//! [`evaluation`] scores it against per-point labels.
+//! [`evaluation`] scores it against per-point labels. The nearest-neighbour questions go to
+//! [`crate::cloud::nearest::CloudTree`], one per frame.
 
-pub mod box_tree;
-pub mod cell_grid;
 pub mod comotion;
 pub mod config;
 pub mod cues;
 pub mod evaluation;
-pub mod nearest;
 pub mod teacher;
 
 pub use config::{Aggregation, TeacherConfig};

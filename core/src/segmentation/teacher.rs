@@ -8,26 +8,17 @@ use std::sync::Arc;
 use super::comotion::{EgoClouds, QueryCounts, co_motion_frame_counted};
 use super::config::TeacherConfig;
 use super::cues::{Cues, cues, fuse};
+use crate::episode::layer_names::{COMOTION_G, CUE_APP, CUE_CON, CUE_MOV, CUE_SWEEP, FOREGROUND};
 use crate::episode::npy::{ArrayData, NpyArray};
 use crate::episode::{Episode, Layer};
-use crate::error::EpisodeErrorKind;
-
-/// Layer names the teacher writes.
-pub const FOREGROUND_LAYER: &str = "foreground";
-/// Co-motion cue layer.
-pub const CUE_MOV_LAYER: &str = "cue_mov";
-/// Approach cue layer.
-pub const CUE_APP_LAYER: &str = "cue_app";
-/// Contact cue layer.
-pub const CUE_CON_LAYER: &str = "cue_con";
-/// Tool-sweep cue layer.
-pub const CUE_SWEEP_LAYER: &str = "cue_sweep";
-/// The raw co-motion evidence g (eq. 7), for inspection and comparison.
-pub const COMOTION_LAYER: &str = "comotion_g";
+use crate::error::{ConfigError, EpisodeErrorKind};
 
 /// Why a segmentation did not finish.
 #[derive(Debug, thiserror::Error)]
 pub enum SegmentationError {
+    /// A setting outside its range.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
     /// The progress callback asked to stop.
     #[error("segmentation cancelled after {done} of {total} frames")]
     Cancelled {
@@ -63,12 +54,12 @@ impl Segmentation {
     pub fn layers(&self) -> Vec<Layer> {
         let shape = vec![self.frames, self.points_per_frame];
         [
-            (FOREGROUND_LAYER, &self.foreground),
-            (CUE_MOV_LAYER, &self.cues.mov),
-            (CUE_APP_LAYER, &self.cues.app),
-            (CUE_CON_LAYER, &self.cues.con),
-            (CUE_SWEEP_LAYER, &self.cues.sweep),
-            (COMOTION_LAYER, &self.g),
+            (FOREGROUND, &self.foreground),
+            (CUE_MOV, &self.cues.mov),
+            (CUE_APP, &self.cues.app),
+            (CUE_CON, &self.cues.con),
+            (CUE_SWEEP, &self.cues.sweep),
+            (COMOTION_G, &self.g),
         ]
         .into_iter()
         .map(|(name, values)| Layer {
@@ -103,17 +94,20 @@ pub struct TeacherRun {
 
 impl TeacherRun {
     /// Express the clouds in their end-effector frames and build the trees.
-    #[must_use]
-    pub fn new(episode: Arc<Episode>, config: TeacherConfig) -> Self {
+    ///
+    /// # Errors
+    /// [`SegmentationError::Config`] for a setting outside its range.
+    pub fn new(episode: Arc<Episode>, config: TeacherConfig) -> Result<Self, SegmentationError> {
+        config.validate()?;
         let clouds = EgoClouds::new(&episode);
-        Self {
+        Ok(Self {
             g: Vec::with_capacity(episode.frames() * episode.points_per_frame()),
             episode,
             config,
             clouds,
             next_frame: 0,
             counts: QueryCounts::default(),
-        }
+        })
     }
 
     /// Nearest-neighbour queries the co-motion evidence of all frames takes (two per point and
@@ -196,7 +190,7 @@ pub fn segment(
     config: &TeacherConfig,
     progress: &mut dyn FnMut(usize, usize) -> bool,
 ) -> Result<Segmentation, SegmentationError> {
-    let mut run = TeacherRun::new(episode, config.clone());
+    let mut run = TeacherRun::new(episode, config.clone())?;
     let batch = 8;
     loop {
         let (done, total) = run.progress();

@@ -16,7 +16,7 @@
 //! from an upper bound already known (from a [`super::cell_grid::CellGrid`] search that did not
 //! settle), which prunes from the first node on.
 
-use super::nearest::bounding_box;
+use super::bounds::bounding_box;
 
 /// Most points in a leaf (64: the fastest of 16, 32, 64, 96 and 128 on the shared episode; a
 /// leaf is scanned eight points at a time).
@@ -204,7 +204,7 @@ impl BoxTree {
     /// `f32::INFINITY` for a cloud of one point.
     ///
     /// ```
-    /// use umr_core::segmentation::box_tree::BoxTree;
+    /// use umr_core::cloud::box_tree::BoxTree;
     /// let tree = BoxTree::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [3.0, 0.0, 0.0]]).unwrap();
     /// assert_eq!(tree.second_nearest_sq([1.0, 0.0, 0.0]), 1.0);
     /// ```
@@ -247,7 +247,7 @@ impl BoxTree {
     /// Euclidean distance (m) from `p` to the nearest point.
     ///
     /// ```
-    /// use umr_core::segmentation::box_tree::BoxTree;
+    /// use umr_core::cloud::box_tree::BoxTree;
     /// let tree = BoxTree::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]).unwrap();
     /// assert!((tree.nearest_distance_m([0.9, 0.5, 0.0]) - 0.26f32.sqrt()).abs() < 1e-6);
     /// ```

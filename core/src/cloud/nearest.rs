@@ -1,6 +1,7 @@
-//! Nearest-neighbour distances in one frame's cloud, built once per frame and reused for every
-//! temporal offset and cue. The co-motion evidence asks two nearest distances per point and
-//! offset, about 42 M for a 222 × 8192 episode; they go first to a uniform [`CellGrid`] (one
+//! Nearest-neighbour distances in one cloud, built once and asked many times (the segmentation
+//! teacher builds one per frame and reuses it for every temporal offset and cue; its co-motion
+//! evidence asks two nearest distances per point and offset, about 42 M for a 222 × 8192
+//! episode). The questions go first to a uniform [`CellGrid`] (one
 //! ring of cells around the query), which settles most queries that land near the cloud, and
 //! the rest, which lie centimetres off it, to a [`BoxTree`] of tight boxes, which prunes such
 //! queries better than split planes do. A question may come with a bound ("the distance, if a
@@ -9,6 +10,7 @@
 
 use super::box_tree::BoxTree;
 use super::cell_grid::{CellGrid, MAX_RING};
+use super::spacing::spacing_with_tree;
 
 /// Cell side of the grid, in multiples of the cloud's median sampling spacing: a cell of a
 /// sampled surface then holds about `CELL_SPACINGS²` points.
@@ -65,7 +67,7 @@ impl CloudTree {
     /// the cloud is empty.
     ///
     /// ```
-    /// use umr_core::segmentation::nearest::CloudTree;
+    /// use umr_core::cloud::nearest::CloudTree;
     /// let tree = CloudTree::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]);
     /// assert!((tree.nearest_distance_m([0.9, 0.0, 0.0]) - 0.1).abs() < 1e-6);
     /// ```
@@ -111,7 +113,7 @@ impl CloudTree {
     /// the cloud. `bound_sq` for an empty cloud.
     ///
     /// ```
-    /// use umr_core::segmentation::nearest::CloudTree;
+    /// use umr_core::cloud::nearest::CloudTree;
     /// let tree = CloudTree::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]);
     /// assert!((tree.nearest_distance_sq_below([0.9, 0.0, 0.0], 1.0) - 0.01).abs() < 1e-6);
     /// assert_eq!(tree.nearest_distance_sq_below([0.5, 3.0, 0.0], 4.0), 4.0);
@@ -140,7 +142,7 @@ impl CloudTree {
     /// points far from the cloud.
     ///
     /// ```
-    /// use umr_core::segmentation::nearest::CloudTree;
+    /// use umr_core::cloud::nearest::CloudTree;
     /// let tree = CloudTree::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]);
     /// assert!((tree.nearest_within_m([0.9, 0.0, 0.0], 0.2).unwrap() - 0.1).abs() < 1e-6);
     /// assert!(tree.nearest_within_m([0.5, 0.0, 0.0], 0.2).is_none());
@@ -151,54 +153,6 @@ impl CloudTree {
         let d_sq = self.nearest_distance_sq_below(p, bound_sq);
         (d_sq < bound_sq).then(|| d_sq.sqrt())
     }
-}
-
-/// The axis-aligned bounding box `(lo, hi)` of `points` (infinite, inverted for none).
-#[must_use]
-pub fn bounding_box(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
-    let mut lo = [f32::INFINITY; 3];
-    let mut hi = [f32::NEG_INFINITY; 3];
-    for p in points {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    (lo, hi)
-}
-
-/// An order of `points` that keeps neighbours together (Morton order of a 1 mm-ish grid over
-/// their bounding box): querying a tree in this order reuses the cache between queries.
-#[must_use]
-pub fn spatial_order(points: &[[f32; 3]]) -> Vec<u32> {
-    let (lo, hi) = bounding_box(points);
-    let scale: Vec<f32> = (0..3)
-        .map(|a| {
-            let extent = hi[a] - lo[a];
-            if extent > 0.0 { 1023.0 / extent } else { 0.0 }
-        })
-        .collect();
-    let spread = |v: u64| {
-        // Interleave the 10 low bits of v with two zero bits each.
-        let mut out = 0u64;
-        for b in 0..10 {
-            out |= ((v >> b) & 1) << (3 * b);
-        }
-        out
-    };
-    let mut keyed: Vec<(u64, u32)> = points
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            // Clamped to [0, 1023] first, so the cast keeps the value.
-            #[allow(clippy::cast_sign_loss)]
-            let cell = |a: usize| ((p[a] - lo[a]) * scale[a]).clamp(0.0, 1023.0) as u64;
-            let key = spread(cell(0)) | (spread(cell(1)) << 1) | (spread(cell(2)) << 2);
-            (key, u32::try_from(i).unwrap_or(u32::MAX))
-        })
-        .collect();
-    keyed.sort_unstable_by_key(|&(key, _)| key);
-    keyed.into_iter().map(|(_, i)| i).collect()
 }
 
 /// The nearest-neighbour distance by brute force (the reference the tree is tested against).
@@ -212,28 +166,4 @@ pub fn brute_force_nearest_distance_m(points: &[[f32; 3]], p: [f32; 3]) -> f32 {
         })
         .fold(f32::INFINITY, f32::min)
         .sqrt()
-}
-
-/// Median distance from a point of `points` to its nearest other point: the cloud's sampling
-/// spacing. Uses at most `max_samples` evenly spaced points; `None` for fewer than 2 points
-/// (or a point that is not finite).
-#[must_use]
-pub fn median_spacing_m(points: &[[f32; 3]], max_samples: usize) -> Option<f32> {
-    spacing_with_tree(&BoxTree::new(points)?, points, max_samples)
-}
-
-/// [`median_spacing_m`] with the cloud's tree already built.
-fn spacing_with_tree(tree: &BoxTree, points: &[[f32; 3]], max_samples: usize) -> Option<f32> {
-    if points.len() < 2 {
-        return None;
-    }
-    let step = (points.len() / max_samples.max(1)).max(1);
-    let mut distances: Vec<f32> = points
-        .iter()
-        .step_by(step)
-        .map(|&p| tree.second_nearest_sq(p).sqrt())
-        .collect();
-    let mid = distances.len() / 2;
-    let (_, median, _) = distances.select_nth_unstable_by(mid, f32::total_cmp);
-    Some(*median)
 }

@@ -213,7 +213,7 @@ impl CellGrid {
     /// [`MAX_RING`] rings, else `None` (also for a point outside the grid or not finite).
     ///
     /// ```
-    /// use umr_core::segmentation::cell_grid::CellGrid;
+    /// use umr_core::cloud::cell_grid::CellGrid;
     /// let grid = CellGrid::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], 0.25, 8.0).unwrap();
     /// let d = grid.nearest_distance_m([0.02, 0.1, 0.0]).unwrap();
     /// assert!((d - 0.0104f32.sqrt()).abs() < 1e-6);

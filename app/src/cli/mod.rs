@@ -1,0 +1,158 @@
+//! The `umr` command line: its clap definitions, and the conversion of each subcommand's
+//! arguments into the options of [`crate::commands`]. `main.rs` parses with [`Cli`] and
+//! dispatches; whatever a value means is decided here, once.
+//!
+//! Lists are comma-separated (`--offsets 1,2,4`, clap's `value_delimiter`). Settings that a
+//! core config validates (`DesConfig::validate`, `TeacherConfig::validate`) are reported under
+//! the flag that set them (`--yaw-rad must be a finite angle >= 0, not -1`).
+
+mod augment_args;
+mod convert_args;
+mod render_args;
+mod segment_args;
+mod values;
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use clap::{Args, Parser, Subcommand};
+use umr_core::ConfigError;
+use umr_core::geometry::horizon::DEFAULT_HORIZON;
+
+pub use augment_args::AugmentArgs;
+pub use convert_args::ConvertArgs;
+pub use render_args::{RenderArgs, parse_ghosts, parse_size};
+pub use segment_args::SegmentArgs;
+pub use values::{CameraArg, ColorArg, CompressionArg, ViewArg};
+
+use crate::AppError;
+
+/// UMR Studio: inspect demonstrations through World Flow and Ego Trajectory.
+#[derive(Debug, Parser)]
+#[command(name = "umr", version, about)]
+pub struct Cli {
+    /// What to do (default: open the viewer on the bundled sample).
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Open the viewer (default: the bundled sample).
+    View(ViewArgs),
+    /// Frames, points, duration, gripper events, EE path length, bounding box and layers.
+    Info(InfoArgs),
+    /// The UMR chunk at one frame: Ego Trajectory, World Flow, actions and the conjugation residual.
+    Flow(FlowArgs),
+    /// Render the 3D view of one frame offscreen to a PNG (no window or display needed).
+    Render(RenderArgs),
+    /// Motion-aware segmentation: write `foreground` and `cue_*` layers, score against labels.
+    Segment(SegmentArgs),
+    /// Multiply a demonstration with the Data-Efficient Strategy: perturbed objects, edited
+    /// interactions, regenerated free-space motion; writes the episodes and des.json.
+    Augment(AugmentArgs),
+    /// Validate and rewrite an episode (atomic; never over the input).
+    Convert(ConvertArgs),
+}
+
+/// Arguments of `umr view`.
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// Episode NPZ.
+    pub file: Option<PathBuf>,
+}
+
+/// Arguments of `umr info`.
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// Episode NPZ (default: the bundled sample).
+    pub file: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `umr flow`.
+#[derive(Debug, Args)]
+pub struct FlowArgs {
+    /// Episode NPZ.
+    pub file: PathBuf,
+    /// Frame t (0-based).
+    #[arg(long)]
+    pub frame: usize,
+    /// Horizon H (≥ 1).
+    #[arg(long, default_value_t = DEFAULT_HORIZON)]
+    pub horizon: usize,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A core config's error under the flag that set the field (`yaw_rad` → `--yaw-rad`).
+#[must_use]
+pub fn flag_error(error: &ConfigError) -> AppError {
+    AppError::InvalidArgument(format!(
+        "--{} must be {}, not {}",
+        error.field.replace('_', "-"),
+        error.expected,
+        error.value
+    ))
+}
+
+/// A flag that Ctrl-C sets, so that a long command stops between two units of work. Without a
+/// handler (one is already installed), Ctrl-C still never leaves a partial file: every write
+/// goes to a temporary file renamed into place.
+#[must_use]
+pub fn stop_on_ctrl_c() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let handler_stop = Arc::clone(&stop);
+    let _ = ctrlc::set_handler(move || handler_stop.store(true, Ordering::Relaxed));
+    stop
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser as _;
+
+    use super::{Cli, Command, parse_ghosts, parse_size};
+
+    #[test]
+    fn lists_split_on_commas_and_sizes_and_ghosts_parse() {
+        let cli = Cli::try_parse_from([
+            "umr",
+            "segment",
+            "a.npz",
+            "--out",
+            "b.npz",
+            "--offsets",
+            "1,3,9",
+        ])
+        .unwrap();
+        let Some(Command::Segment(args)) = cli.command else {
+            panic!("not segment");
+        };
+        assert_eq!(args.offsets, vec![1, 3, 9]);
+        assert_eq!(args.ignored, vec![2, 3, 4]);
+        assert!(args.untouched.is_empty());
+        assert!(
+            Cli::try_parse_from([
+                "umr",
+                "segment",
+                "a.npz",
+                "--eval",
+                "t.npz",
+                "--offsets",
+                "1,x"
+            ])
+            .is_err()
+        );
+        assert_eq!(parse_size("640x480").unwrap(), (640, 480));
+        assert!(parse_size("0x10").is_err());
+        assert_eq!(parse_ghosts(&["none".into()]).unwrap(), Vec::<usize>::new());
+        assert_eq!(parse_ghosts(&["4".into(), "8".into()]).unwrap(), vec![4, 8]);
+        assert!(parse_ghosts(&["4".into(), "none".into()]).is_err());
+        assert!(parse_ghosts(&["0".into()]).is_err());
+    }
+}
