@@ -647,3 +647,49 @@ fn augment_runs_the_teacher_when_the_file_has_no_foreground_or_labels() {
     // The source is left as it was: no layer added to it.
     assert!(read(&source).layer("foreground").is_none());
 }
+
+#[test]
+fn convert_reduces_the_ground_truth_with_the_same_points() {
+    let tmp = temp_dir("convert_truth");
+    let sample = sample();
+    let truth = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/sample_lift.truth.npz");
+    let out = tmp.path().join("small.npz");
+    let output = umr(&[
+        "convert",
+        sample.to_str().unwrap(),
+        out.to_str().unwrap(),
+        "--max-points",
+        "500",
+        "--seed",
+        "2",
+        "--truth",
+        truth.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{output:?}");
+    let small = read(&out);
+    let reduced_truth = umr_core::episode::truth::Truth::read_file(
+        &tmp.path().join("small.truth.npz"),
+        small.frames(),
+        small.points_per_frame(),
+    )
+    .unwrap();
+    // The sample carries its truth labels as a layer: the episode's subset and the truth's
+    // subset, reduced on separate paths, are the same points.
+    assert_eq!(small.labels().unwrap(), reduced_truth.labels);
+    let full_truth =
+        umr_core::episode::truth::Truth::read_file(&truth, small.frames(), 4096).unwrap();
+    assert_eq!(reduced_truth.obj_pose, full_truth.obj_pose);
+    // A truth that does not fit the episode is an error naming it, and nothing is written.
+    let other = tmp.path().join("other.npz");
+    assert_one_line_error(
+        &umr(&[
+            "convert",
+            out.to_str().unwrap(),
+            other.to_str().unwrap(),
+            "--truth",
+            truth.to_str().unwrap(),
+        ]),
+        "sample_lift.truth.npz",
+    );
+    assert!(!other.exists());
+}

@@ -487,3 +487,67 @@ fn des_gizmo_drags_the_object_in_the_table_plane_and_turns_it_with_shift() {
     );
     assert_eq!(turned.offset_u_m, p.offset_u_m);
 }
+
+#[test]
+fn des_export_writes_the_analysed_episode_with_layers_computed_in_the_viewer() {
+    // A label-free copy of the sample on disk: DES can only analyse it once the viewer has
+    // computed its foreground, which is never saved; the export must carry that layer.
+    let tmp = tempfile::tempdir().unwrap();
+    let source = tmp.path().join("bare.npz");
+    let sample =
+        umr_core::episode::read_npz_file(&umr_app::sample::sample_path().unwrap()).unwrap();
+    let mut parts = sample.into_parts();
+    parts.layers.clear();
+    let bare = umr_core::episode::Episode::new(parts).unwrap();
+    umr_core::episode::write_npz_file(&source, &bare, umr_core::episode::Compression::Stored)
+        .unwrap();
+    let mut state = ViewerState::default();
+    assert!(state.open_path(&source));
+    let mut harness = Harness::builder()
+        .with_size([1200.0, 800.0])
+        .build_ui_state(
+            |ui, app: &mut ViewerApp| app.show(ui, None),
+            ViewerApp::new(state),
+        );
+    harness.run();
+    harness.get_by_label("Compute foreground").click();
+    let started = std::time::Instant::now();
+    loop {
+        harness.step();
+        if harness.state().segmentation_progress().is_none() {
+            break;
+        }
+        assert!(started.elapsed() < std::time::Duration::from_mins(5));
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    harness.run();
+    harness.get_by_label("Analyse scene").click();
+    harness.run();
+    harness.get_by_label_contains("object(s)");
+    harness.get_by_label("Export").click();
+    let folder = tmp.path().join("bare_des");
+    let started = std::time::Instant::now();
+    while harness.query_by_label_contains("exported").is_none() {
+        harness.step();
+        assert!(
+            started.elapsed() < std::time::Duration::from_mins(5),
+            "no export"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(folder.join("des.json")).unwrap()).unwrap();
+    assert_eq!(report["source"], source.display().to_string());
+    let episodes = report["episodes"].as_array().unwrap();
+    assert_eq!(episodes.len(), 10);
+    let first = umr_core::episode::read_npz_file(&folder.join("bare_des_0.npz")).unwrap();
+    assert!(first.layer("foreground").is_some());
+    assert_ne!(first.points(), bare.points());
+    // The source on disk is as it was.
+    assert!(
+        umr_core::episode::read_npz_file(&source)
+            .unwrap()
+            .layer("foreground")
+            .is_none()
+    );
+}

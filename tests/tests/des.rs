@@ -45,6 +45,29 @@ fn robosuite_episodes() -> Vec<Episode> {
         .collect()
 }
 
+/// The id of the synthetic scene's picked cube.
+fn picked_id(des: &Des) -> usize {
+    des.scene()
+        .objects
+        .iter()
+        .find(|o| o.label == Some(scenes::PICKED))
+        .unwrap()
+        .id
+}
+
+/// Perturbations that move the picked cube by `offset_m` and turn it by `yaw_rad` about the
+/// vertical through its centroid; every other object stays.
+fn moving_picked(des: &Des, offset_m: &Vector3<f64>, yaw_rad: f64) -> Vec<Pose> {
+    let picked = picked_id(des);
+    let mut perturbations = vec![Pose::identity(); des.scene().objects.len()];
+    let centroid = des.scene().objects[picked]
+        .world_from_obj
+        .translation
+        .vector;
+    perturbations[picked] = planar(&centroid, offset_m, &Vector3::z(), yaw_rad);
+    perturbations
+}
+
 fn assert_pose_eq(a: &Pose, b: &Pose, tol: f64, what: &str) {
     let d = (a.to_homogeneous() - b.to_homogeneous()).abs().max();
     assert!(d <= tol, "{what}: poses differ by {d}");
@@ -199,24 +222,8 @@ fn synthetic_pick_and_place_keeps_every_invariant() {
 fn hand_set_perturbation_moves_the_grasp_with_the_object() {
     let source = synthetic(3);
     let des = Des::new(Arc::new(source.clone()), DesConfig::default()).unwrap();
-    let picked = des
-        .scene()
-        .objects
-        .iter()
-        .find(|o| o.label == Some(scenes::PICKED))
-        .unwrap()
-        .id;
-    let mut perturbations = vec![Pose::identity(); des.scene().objects.len()];
-    let centroid = des.scene().objects[picked]
-        .world_from_obj
-        .translation
-        .vector;
-    perturbations[picked] = planar(
-        &centroid,
-        &Vector3::new(0.02, -0.01, 0.0),
-        &Vector3::z(),
-        0.05,
-    );
+    let picked = picked_id(&des);
+    let perturbations = moving_picked(&des, &Vector3::new(0.02, -0.01, 0.0), 0.05);
     let edit = des.edit(&perturbations).unwrap();
     let close = des.scene().carries[0].close;
     // At the closing the gripper holds the cube where the perturbation put it.
@@ -389,25 +396,9 @@ fn reference_corrections(stages: &[umr_core::des::Stage], perturbations: &[Pose]
 fn regenerated_free_space_motion_is_the_minimum_jerk_blend_of_the_skill_corrections() {
     let source = synthetic(7);
     let des = Des::new(Arc::new(source.clone()), DesConfig::default()).unwrap();
-    let picked = des
-        .scene()
-        .objects
-        .iter()
-        .find(|o| o.label == Some(scenes::PICKED))
-        .unwrap()
-        .id;
+    let picked = picked_id(&des);
     // Away from the untouched cube, so that no clearance raise applies.
-    let mut perturbations = vec![Pose::identity(); des.scene().objects.len()];
-    let centroid = des.scene().objects[picked]
-        .world_from_obj
-        .translation
-        .vector;
-    perturbations[picked] = planar(
-        &centroid,
-        &Vector3::new(0.02, -0.01, 0.0),
-        &Vector3::z(),
-        0.05,
-    );
+    let perturbations = moving_picked(&des, &Vector3::new(0.02, -0.01, 0.0), 0.05);
     let edit = des.edit(&perturbations).unwrap();
     let expected = reference_corrections(des.stages(), &perturbations);
     let world_from_ee = source.world_from_ee();
@@ -438,29 +429,12 @@ fn a_perturbation_whose_regenerated_motion_steps_too_far_is_rejected() {
         ..DesConfig::default()
     };
     let des = Des::new(Arc::new(source.clone()), config).unwrap();
-    let picked = des
-        .scene()
-        .objects
-        .iter()
-        .find(|o| o.label == Some(scenes::PICKED))
-        .unwrap()
-        .id;
-    let centroid = des.scene().objects[picked]
-        .world_from_obj
-        .translation
-        .vector;
     let world_from_ee = source.world_from_ee();
     let (src_t, _) = umr_core::des::edit::largest_steps(world_from_ee);
     let mut accepted = 0;
     let mut rejected = 0;
     for offset_m in [0.0, 0.002, 0.005, 0.01, 0.03, 0.08] {
-        let mut perturbations = vec![Pose::identity(); des.scene().objects.len()];
-        perturbations[picked] = planar(
-            &centroid,
-            &Vector3::new(offset_m, -offset_m, 0.0),
-            &Vector3::z(),
-            0.0,
-        );
+        let perturbations = moving_picked(&des, &Vector3::new(offset_m, -offset_m, 0.0), 0.0);
         let expected: Vec<Pose> = reference_corrections(des.stages(), &perturbations)
             .iter()
             .zip(world_from_ee)

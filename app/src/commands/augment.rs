@@ -43,17 +43,13 @@ impl AugmentOptions {
     /// The export these options describe.
     #[must_use]
     pub fn export_options(&self) -> ExportOptions {
-        ExportOptions {
-            count: self.count,
-            seed: self.seed,
-            out: self.out.clone(),
-            stem: self
-                .input
-                .file_stem()
-                .map_or_else(|| "episode".into(), |s| s.to_string_lossy().into_owned()),
-            source: self.input.display().to_string(),
-            compression: self.compression,
-        }
+        ExportOptions::of_source(
+            &self.input,
+            self.out.clone(),
+            self.count,
+            self.seed,
+            self.compression,
+        )
     }
 }
 

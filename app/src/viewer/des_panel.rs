@@ -401,10 +401,12 @@ impl DesPanel {
         use umr_core::fs::is_same_file;
         let Some(des) = self.des.clone() else { return };
         let source = std::path::PathBuf::from(state.source());
-        let stem = source
-            .file_stem()
-            .map_or_else(|| "episode".into(), |s| s.to_string_lossy().into_owned());
-        let folder = source.with_file_name(format!("{stem}_des"));
+        let folder = source.with_file_name(format!(
+            "{}_des",
+            source
+                .file_stem()
+                .map_or_else(|| "episode".into(), |s| s.to_string_lossy())
+        ));
         ui.horizontal(|ui| {
             ui.add(
                 egui::DragValue::new(&mut self.export_count)
@@ -420,14 +422,13 @@ impl DesPanel {
                 ))
                 .clicked()
             {
-                let options = umr_core::des::ExportOptions {
-                    count: self.export_count,
-                    seed: self.seed,
-                    out: folder.clone(),
-                    stem,
-                    source: source.display().to_string(),
-                    compression: umr_core::episode::Compression::Deflated,
-                };
+                let options = umr_core::des::ExportOptions::of_source(
+                    &source,
+                    folder.clone(),
+                    self.export_count,
+                    self.seed,
+                    umr_core::episode::Compression::Deflated,
+                );
                 let (sender, receiver) = std::sync::mpsc::channel();
                 std::thread::spawn(move || {
                     let paths = options.paths();

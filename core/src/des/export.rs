@@ -33,6 +33,28 @@ pub struct ExportOptions {
 }
 
 impl ExportOptions {
+    /// An export of `count` outputs of the demonstration at `source` into `out`, named after
+    /// the source's stem, with output i drawn from `seed + i`.
+    #[must_use]
+    pub fn of_source(
+        source: &Path,
+        out: PathBuf,
+        count: usize,
+        seed: u64,
+        compression: Compression,
+    ) -> Self {
+        Self {
+            count,
+            seed,
+            out,
+            stem: source
+                .file_stem()
+                .map_or_else(|| "episode".into(), |s| s.to_string_lossy().into_owned()),
+            source: source.display().to_string(),
+            compression,
+        }
+    }
+
     /// The file names of the outputs, in order.
     #[must_use]
     pub fn file_names(&self) -> Vec<String> {
