@@ -5,9 +5,12 @@ nearest-neighbour queries (workers=-1, no distance cap), gap = (d_sta - d_mov) /
 (d_sta + d_mov + 0.005), weight w = sigmoid((|dt| + 0.08 theta - 0.015) / 0.005), and g the
 mean of the 3 largest w * gap.
 
-Usage: comotion_scipy.py EPISODE.npz [--compare UMR_OUTPUT.npz]
+Usage: comotion_scipy.py EPISODE.npz [--compare UMR_OUTPUT.npz] [--end-to-end OUT.npz]
 Prints the time of the co-motion part (trees and queries, after loading) and, with --compare,
-the largest difference from the `comotion_g` layer that `umr segment` wrote.
+the largest difference from the `comotion_g` layer that `umr segment` wrote. With
+--end-to-end, also the whole file-to-file time of a Python pipeline: np.load of every array,
+the co-motion stage, and np.savez_compressed of the input's arrays with g added (one layer,
+where `umr segment` writes six).
 """
 
 import sys
@@ -58,11 +61,18 @@ def comotion(points, ee_pose):
 
 def main():
     path = sys.argv[1]
+    file_start = time.perf_counter()
     data = np.load(path)
-    points, ee_pose = data["points"], data["ee_pose"]
+    arrays = {key: data[key] for key in data.files}
+    points, ee_pose = arrays["points"], arrays["ee_pose"]
     start = time.perf_counter()
     g, queries = comotion(points, ee_pose)
     seconds = time.perf_counter() - start
+    if "--end-to-end" in sys.argv:
+        out = sys.argv[sys.argv.index("--end-to-end") + 1]
+        np.savez_compressed(out, **arrays, comotion_g=g)
+        print(f"python end to end (np.load, co-motion, np.savez_compressed): "
+              f"{time.perf_counter() - file_start:.2f} s")
     frames, n, _ = points.shape
     print(
         f"scipy cKDTree: {frames} x {n} points, {queries} queries in {seconds:.2f} s "

@@ -27,6 +27,24 @@ fn harness() -> Harness<'static, ViewerApp> {
         )
 }
 
+/// Clicks "Compute foreground" and steps the UI until the native job has finished.
+fn run_foreground_job(harness: &mut Harness<'static, ViewerApp>) {
+    harness.get_by_label("Compute foreground").click();
+    let started = std::time::Instant::now();
+    loop {
+        harness.step();
+        if harness.state().segmentation_progress().is_none() {
+            break;
+        }
+        assert!(
+            started.elapsed() < std::time::Duration::from_mins(5),
+            "segmentation did not finish"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    harness.run();
+}
+
 #[test]
 fn stepping_frames_with_keys_and_buttons() {
     let mut harness = harness();
@@ -298,20 +316,7 @@ fn computing_the_foreground_adds_the_layers_and_colours_by_q() {
     let mut harness = harness();
     harness.run();
     harness.state_mut().state_mut().set_frame(30);
-    harness.get_by_label("Compute foreground").click();
-    let started = std::time::Instant::now();
-    loop {
-        harness.step();
-        if harness.state().segmentation_progress().is_none() {
-            break;
-        }
-        assert!(
-            started.elapsed() < std::time::Duration::from_mins(5),
-            "segmentation did not finish"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    harness.run();
+    run_foreground_job(&mut harness);
     let state = harness.state().state();
     let episode = state.episode().unwrap();
     for layer in ["foreground", "cue_mov", "cue_app", "cue_con", "cue_sweep"] {
@@ -503,24 +508,15 @@ fn des_export_writes_the_analysed_episode_with_layers_computed_in_the_viewer() {
         .unwrap();
     let mut state = ViewerState::default();
     assert!(state.open_path(&source));
+    // Tall enough that the side panel shows the Export button without scrolling.
     let mut harness = Harness::builder()
-        .with_size([1200.0, 800.0])
+        .with_size([1200.0, 1200.0])
         .build_ui_state(
             |ui, app: &mut ViewerApp| app.show(ui, None),
             ViewerApp::new(state),
         );
     harness.run();
-    harness.get_by_label("Compute foreground").click();
-    let started = std::time::Instant::now();
-    loop {
-        harness.step();
-        if harness.state().segmentation_progress().is_none() {
-            break;
-        }
-        assert!(started.elapsed() < std::time::Duration::from_mins(5));
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    harness.run();
+    run_foreground_job(&mut harness);
     harness.get_by_label("Analyse scene").click();
     harness.run();
     harness.get_by_label_contains("object(s)");
@@ -550,4 +546,47 @@ fn des_export_writes_the_analysed_episode_with_layers_computed_in_the_viewer() {
             .layer("foreground")
             .is_none()
     );
+}
+
+#[test]
+fn des_panel_lists_each_object_with_its_role() {
+    // The robosuite scene of a cube placed on a second cube, with its truth labels as a layer.
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data");
+    let episode = umr_core::episode::read_npz_file(&data.join("stackon_s23_e00.npz")).unwrap();
+    let truth = umr_core::episode::truth::Truth::read_file(
+        &data.join("stackon_s23_e00.truth.npz"),
+        episode.frames(),
+        episode.points_per_frame(),
+    )
+    .unwrap();
+    let mut labelled = episode.clone();
+    labelled
+        .set_layer(umr_core::episode::Layer {
+            name: "labels".into(),
+            array: umr_core::episode::npy::NpyArray {
+                shape: vec![episode.frames(), episode.points_per_frame()],
+                data: umr_core::episode::npy::ArrayData::I64(truth.labels),
+            },
+        })
+        .unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let source = tmp.path().join("stackon.npz");
+    umr_core::episode::write_npz_file(&source, &labelled, umr_core::episode::Compression::Stored)
+        .unwrap();
+    let mut state = ViewerState::default();
+    assert!(state.open_path(&source));
+    let mut harness = Harness::builder()
+        .with_size([1200.0, 800.0])
+        .build_ui_state(
+            |ui, app: &mut ViewerApp| app.show(ui, None),
+            ViewerApp::new(state),
+        );
+    harness.run();
+    harness.get_by_label("Analyse scene").click();
+    harness.run();
+    harness.get_by_label_contains("2 object(s)");
+    harness.get_by_label_contains("carried (");
+    harness.get_by_label_contains("place_target (");
+    // The place stage belongs to the target, not to the table.
+    harness.get_by_label_contains("place[");
 }

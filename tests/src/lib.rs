@@ -47,23 +47,54 @@ pub fn test_data_path(name: &str) -> PathBuf {
 #[must_use]
 pub fn robosuite_lift_episodes() -> Vec<RobosuiteEpisode> {
     let sample = RobosuiteEpisode {
-        name: "lift_s0_e00",
+        name: "lift_s0_e00".into(),
         episode: sample_path(),
         truth: test_data_path("sample_lift.truth.npz"),
     };
     let reduced = ["lift_s0_e01", "lift_s0_e02"].map(|name| RobosuiteEpisode {
-        name,
+        name: name.into(),
         episode: test_data_path(&format!("{name}.npz")),
         truth: test_data_path(&format!("{name}.truth.npz")),
     });
     std::iter::once(sample).chain(reduced).collect()
 }
 
+/// The two-cube robosuite demonstrations (`stackon_*`: cube A placed on cube B; `stack_*`: A
+/// placed on the table, B never touched), each with its truth: the reduced copies in
+/// `tests/data/` (2048 points), or with `UMR_STACK_DATA` set, every `stack*.npz` with a
+/// `.truth.npz` in that folder (the full-size shared ones, `bench/two_objects.sh`).
+#[must_use]
+pub fn robosuite_stack_episodes() -> Vec<RobosuiteEpisode> {
+    let folder = std::env::var_os("UMR_STACK_DATA")
+        .map_or_else(|| workspace_dir().join("tests").join("data"), PathBuf::from);
+    let mut names: Vec<String> = std::fs::read_dir(&folder)
+        .unwrap_or_else(|e| panic!("cannot list {}: {e}", folder.display()))
+        .filter_map(|entry| {
+            let name = entry.ok()?.file_name().into_string().ok()?;
+            let stem = name.strip_suffix(".npz")?;
+            let truth = std::path::Path::new(stem)
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("truth"));
+            (stem.starts_with("stack") && !truth).then(|| stem.to_string())
+        })
+        .collect();
+    names.sort();
+    assert!(!names.is_empty(), "no stack*.npz in {}", folder.display());
+    names
+        .into_iter()
+        .map(|name| RobosuiteEpisode {
+            episode: folder.join(format!("{name}.npz")),
+            truth: folder.join(format!("{name}.truth.npz")),
+            name,
+        })
+        .collect()
+}
+
 /// A robosuite demonstration and its ground truth.
 #[derive(Debug, Clone)]
 pub struct RobosuiteEpisode {
     /// The shared episode it was reduced from.
-    pub name: &'static str,
+    pub name: String,
     /// The episode NPZ.
     pub episode: PathBuf,
     /// Its `.truth.npz` (labels and `obj_pose`).

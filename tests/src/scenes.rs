@@ -1,7 +1,8 @@
-//! Synthetic manipulation scenes with known per-point labels, for the segmentation tests: a
-//! table, a cube that is picked, carried and placed, a second cube that is never touched, and
-//! a two-finger gripper with a hand, all resampled independently every frame (no point
-//! correspondence across frames, as from a depth sensor).
+//! Synthetic manipulation scenes with known per-point labels, for the segmentation and DES
+//! tests: a table, a cube that is picked, carried and placed (on the table, or on the second
+//! cube), a second cube that is never moved (a distractor near or far from the carried one's
+//! path, or the place target), and a two-finger gripper with a hand, all resampled
+//! independently every frame (no point correspondence across frames, as from a depth sensor).
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use umr_core::episode::{Episode, EpisodeParts};
@@ -11,7 +12,7 @@ use umr_core::rng::SplitMix64;
 pub const TABLE: i64 = 0;
 /// Label of the picked cube.
 pub const PICKED: i64 = 1;
-/// Label of the untouched cube.
+/// Label of the second cube: untouched, or the place target of [`pick_and_place_on_other`].
 pub const UNTOUCHED: i64 = 2;
 /// Label of the gripper.
 pub const GRIPPER: i64 = 3;
@@ -45,9 +46,13 @@ fn min_jerk(s: f64) -> f64 {
     s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
 }
 
+/// Half the side of both cubes (m).
+pub const HALF_SIDE_M: f64 = 0.02;
+
 /// The scene: `frames` ≥ 60 frames at 20 Hz. The gripper descends onto the cube at
 /// `pick_xy`, closes at 30 % of the episode, lifts it by 10 cm, carries it to `place_xy`,
-/// lowers it, opens at 65 % and retreats; the second cube stands at `other_xy` throughout.
+/// lowers it onto the table, opens at 65 % and retreats; the second cube stands at `other_xy`
+/// throughout.
 #[must_use]
 pub fn pick_and_place(
     frames: usize,
@@ -56,14 +61,37 @@ pub fn pick_and_place(
     other_xy: [f64; 2],
     seed: u64,
 ) -> Scene {
-    let half = 0.02;
+    let place = Vector3::new(place_xy[0], place_xy[1], HALF_SIDE_M);
+    scene(frames, pick_xy, place, other_xy, seed)
+}
+
+/// [`pick_and_place`] with the cube placed on top of the second cube at `other_xy` (its
+/// centre one side above the second cube's top), which is the place target.
+#[must_use]
+pub fn pick_and_place_on_other(
+    frames: usize,
+    pick_xy: [f64; 2],
+    other_xy: [f64; 2],
+    seed: u64,
+) -> Scene {
+    let place = Vector3::new(other_xy[0], other_xy[1], 3.0 * HALF_SIDE_M);
+    scene(frames, pick_xy, place, other_xy, seed)
+}
+
+fn scene(
+    frames: usize,
+    pick_xy: [f64; 2],
+    place: Vector3<f64>,
+    other_xy: [f64; 2],
+    seed: u64,
+) -> Scene {
+    let half = HALF_SIDE_M;
     let close = frames * 3 / 10;
     let open = frames * 65 / 100;
     let lift_start = close + frames / 20;
     let lower_end = open - frames / 20;
     let hover = 0.18;
     let pick = Vector3::new(pick_xy[0], pick_xy[1], half);
-    let place = Vector3::new(place_xy[0], place_xy[1], half);
     let ee_at = |t: usize| -> Vector3<f64> {
         let f = |a: usize, b: usize| (t.saturating_sub(a)) as f64 / (b - a).max(1) as f64;
         if t < close {

@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use nalgebra::{Point3, Vector3};
 use umr_core::des::perturbation::planar;
-use umr_core::des::{Des, DesConfig, PointClass, StageKind};
+use umr_core::des::{Des, DesConfig, ObjectRole, PointClass, StageKind};
 use umr_core::episode::npy::{ArrayData, NpyArray};
 use umr_core::episode::{Episode, Layer};
 use umr_core::geometry::Pose;
@@ -330,7 +330,8 @@ fn objects_from_the_teacher_foreground_without_labels() {
     let found = des.scene().objects[0].world_from_obj.translation.vector;
     // The centroid of the visible faces lies within the 5 cm cube.
     assert!((found - cube).norm() < 0.025, "{found:?} vs {cube:?}");
-    assert!(des.scene().objects[0].movable);
+    assert_eq!(des.roles(), [ObjectRole::Carried]);
+    assert!(des.is_perturbed(0));
     check_invariants(&source, 0..1);
     // The synthetic scene: the picked cube is found, grasped and perturbed; the untouched one
     // is an object too (an obstacle at least).
@@ -339,7 +340,9 @@ fn objects_from_the_teacher_foreground_without_labels() {
     let des = Des::new(Arc::new(source.clone()), DesConfig::default()).unwrap();
     assert_eq!(des.scene().objects.len(), 2);
     let grasped = des.scene().carries[0].object.unwrap();
-    assert!(des.scene().objects[grasped].movable);
+    assert_eq!(des.roles()[grasped], ObjectRole::Carried);
+    assert_eq!(des.roles()[1 - grasped], ObjectRole::Obstacle);
+    assert!(des.is_perturbed(grasped));
     let c = des.scene().objects[grasped]
         .world_from_obj
         .translation
@@ -488,7 +491,7 @@ fn least_squares_plane(points: &[Vector3<f64>]) -> (Vector3<f64>, f64) {
 
 #[test]
 fn table_plane_fit_finds_tilted_planes_among_outliers_as_least_squares_does() {
-    use umr_core::des::table::TablePlane;
+    use umr_core::cloud::TablePlane;
     use umr_core::rng::SplitMix64;
     for seed in 0..8u64 {
         let mut rng = SplitMix64::new(seed);

@@ -18,6 +18,7 @@ use proptest::prelude::*;
 use umr_core::EpisodeError;
 use umr_core::episode::npy::ArrayData;
 
+use umr_core::episode::npz::write_npz_bytes_reusing;
 use umr_core::episode::{
     Compression, Episode, LayerKind, read_npz_bytes, read_npz_file, write_npz_bytes, write_npz_file,
 };
@@ -770,6 +771,94 @@ fn file_writes_are_atomic_and_name_their_target() {
             .to_string()
             .contains("missing")
     );
+}
+
+/// Each entry of an archive: its name, compression method, CRC-32 and compressed bytes.
+fn raw_entries(bytes: &[u8]) -> Vec<(String, zip::CompressionMethod, u32, Vec<u8>)> {
+    let mut archive = zip::ZipArchive::new(std::io::Cursor::new(bytes)).unwrap();
+    (0..archive.len())
+        .map(|i| {
+            let file = archive.by_index_raw(i).unwrap();
+            let (name, method, crc) = (
+                file.name().unwrap().into_owned(),
+                file.compression(),
+                file.crc32(),
+            );
+            let start = usize::try_from(file.data_start().unwrap()).unwrap();
+            let size = usize::try_from(file.compressed_size()).unwrap();
+            (name, method, crc, bytes[start..start + size].to_vec())
+        })
+        .collect()
+}
+
+#[test]
+fn a_rewrite_copies_the_unchanged_entries_and_compresses_the_rest() {
+    // A deflated source; the copy gains a layer and a changed gripper.
+    let mut parts = synthetic_episode(40, 600).into_parts();
+    let source_episode = Episode::new(parts.clone()).unwrap();
+    let source = write_npz_bytes(&source_episode, Compression::Deflated).unwrap();
+    parts.gripper[3] = 0.25;
+    let mut rng = umr_core::rng::SplitMix64::new(9);
+    parts.layers.push(umr_core::episode::Layer {
+        name: "noise".into(),
+        array: umr_core::episode::npy::NpyArray {
+            shape: vec![40, 600],
+            // Incompressible (full-precision random floats): stored, not deflated.
+            data: ArrayData::F64(
+                (0..40 * 600)
+                    .map(|_| (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
+                    .collect(),
+            ),
+        },
+    });
+    parts.layers.push(umr_core::episode::Layer {
+        name: "zeros".into(),
+        array: umr_core::episode::npy::NpyArray {
+            shape: vec![40, 600],
+            data: ArrayData::F32(vec![0.0; 40 * 600]),
+        },
+    });
+    let edited = Episode::new(parts).unwrap();
+    let reused = write_npz_bytes_reusing(&edited, Compression::Deflated, &source).unwrap();
+    let plain = write_npz_bytes(&edited, Compression::Deflated).unwrap();
+    // The same episode, the same entries in the same order, with the same contents.
+    assert_eq!(read_npz_bytes(FILE, &reused).unwrap(), edited);
+    let (ours, anew, theirs) = (
+        raw_entries(&reused),
+        raw_entries(&plain),
+        raw_entries(&source),
+    );
+    let names = |entries: &[(String, zip::CompressionMethod, u32, Vec<u8>)]| -> Vec<String> {
+        entries.iter().map(|e| e.0.clone()).collect()
+    };
+    assert_eq!(names(&ours), names(&anew));
+    for ((name, method, crc, data), (_, _, crc_anew, _)) in ours.iter().zip(&anew) {
+        assert_eq!(crc, crc_anew, "{name}");
+        let in_source = theirs.iter().find(|e| &e.0 == name);
+        match name.as_str() {
+            // Unchanged: the source's compressed bytes, as they were.
+            "points.npy" | "ee_pose.npy" | "timestamps.npy" => {
+                assert_eq!(Some(data), in_source.map(|e| &e.3), "{name}");
+            }
+            "gripper.npy" => assert_ne!(Some(crc), in_source.map(|e| &e.2)),
+            "noise.npy" => assert_eq!(*method, zip::CompressionMethod::Stored),
+            "zeros.npy" => assert_eq!(*method, zip::CompressionMethod::Deflated),
+            _ => {}
+        }
+    }
+    // A stored source is not copied into a deflated output (nor anything from bytes that are
+    // no archive).
+    let stored = write_npz_bytes(&source_episode, Compression::Stored).unwrap();
+    for from in [&stored[..], b"not a zip"] {
+        let again = write_npz_bytes_reusing(&source_episode, Compression::Deflated, from).unwrap();
+        assert!(
+            raw_entries(&again)
+                .iter()
+                .filter(|e| e.0 == "points.npy")
+                .all(|e| e.1 == zip::CompressionMethod::Deflated)
+        );
+        assert_eq!(read_npz_bytes(FILE, &again).unwrap(), source_episode);
+    }
 }
 
 fn small_file() -> Vec<u8> {

@@ -1,6 +1,7 @@
 //! The episode format against numpy itself (`tests/python/npz_interop.py`, run with the test
 //! venv's Python): numpy writes an episode with `np.savez_compressed` and with `np.savez`, umr
-//! reads it (every value where numpy put it), writes it back stored and deflated, and numpy
+//! reads it (every value where numpy put it), writes it back stored and deflated (anew, and
+//! reusing numpy's unchanged entries), and numpy
 //! finds every `.npy` member byte for byte as it wrote it, and reads the same arrays. Needs the
 //! venv (`scripts/python-env.sh`), so it is ignored by a plain `cargo test`; `scripts/check.sh`
 //! runs it with `--ignored`.
@@ -10,6 +11,7 @@
 use std::path::Path;
 use std::process::Command;
 
+use umr_core::episode::npz::write_npz_file_reusing;
 use umr_core::episode::{Compression, read_npz_file, write_npz_file};
 
 fn script() -> std::path::PathBuf {
@@ -78,16 +80,26 @@ fn episodes_round_trip_through_numpy_byte_for_byte() {
         python(&args);
         check_values(&written_by_numpy);
         let episode = read_npz_file(&written_by_numpy).unwrap();
+        let source = std::fs::read(&written_by_numpy).unwrap();
         for compression in [Compression::Stored, Compression::Deflated] {
-            let ours = tmp.path().join(format!("umr_{compression:?}_{numpy_name}"));
-            write_npz_file(&ours, &episode, compression).unwrap();
-            let answer = python(&[
-                "compare".as_ref(),
-                written_by_numpy.as_os_str(),
-                ours.as_os_str(),
-            ]);
-            assert!(answer.starts_with("OK 11 members"), "{answer}");
-            check_values(&ours);
+            // Written anew, and written reusing numpy's own entries where they are unchanged.
+            for reusing in [false, true] {
+                let ours = tmp
+                    .path()
+                    .join(format!("umr_{compression:?}_{reusing}_{numpy_name}"));
+                if reusing {
+                    write_npz_file_reusing(&ours, &episode, compression, &source).unwrap();
+                } else {
+                    write_npz_file(&ours, &episode, compression).unwrap();
+                }
+                let answer = python(&[
+                    "compare".as_ref(),
+                    written_by_numpy.as_os_str(),
+                    ours.as_os_str(),
+                ]);
+                assert!(answer.starts_with("OK 11 members"), "{answer}");
+                check_values(&ours);
+            }
         }
     }
 }

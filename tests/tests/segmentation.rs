@@ -444,6 +444,7 @@ fn synthetic_pick_and_place_with_an_untouched_second_object() {
             manipulated: vec![PICKED],
             ignored: vec![GRIPPER],
             untouched: vec![UNTOUCHED],
+            target: Vec::new(),
         };
         let scores = evaluate(
             &segmentation.foreground,
@@ -452,6 +453,7 @@ fn synthetic_pick_and_place_with_an_untouched_second_object() {
             episode.gripper(),
             &roles,
             0.5,
+            episode.frames(),
         );
         let pooled = scores.phase("pooled").unwrap();
         assert!(
@@ -511,6 +513,7 @@ fn robosuite_episodes_meet_the_quality_targets() {
             episode.gripper(),
             &LabelRoles::robosuite_lift(),
             0.5,
+            episode.frames(),
         );
         let pooled = scores.phase("pooled").unwrap();
         println!("{}: {scores:?}", source.name);

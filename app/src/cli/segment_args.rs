@@ -36,6 +36,10 @@ pub struct SegmentArgs {
     /// Labels of objects never touched (scored like background), comma-separated.
     #[arg(long, value_delimiter = ',')]
     pub untouched: Vec<i64>,
+    /// Labels of place targets (the object something is placed on), comma-separated: scored by
+    /// recall from the start of the place on and by false positives before it.
+    #[arg(long, value_delimiter = ',')]
+    pub target: Vec<i64>,
     /// Replace an existing output file.
     #[arg(long)]
     pub force: bool,
@@ -67,6 +71,7 @@ impl TryFrom<SegmentArgs> for SegmentOptions {
                 manipulated: args.manipulated,
                 ignored: args.ignored,
                 untouched: args.untouched,
+                target: args.target,
             },
             threshold: args.threshold,
             force: args.force,

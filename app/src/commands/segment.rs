@@ -7,9 +7,12 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
+use umr_core::episode::npz::write_npz_file_reusing;
 use umr_core::episode::truth::Truth;
-use umr_core::episode::{Compression, read_npz_file, write_npz_file};
+use umr_core::episode::{Compression, read_npz_bytes};
 use umr_core::error::InFile;
+use umr_core::fs::read_bytes;
+use umr_core::segmentation::evaluation::target_from_frame;
 use umr_core::segmentation::{LabelRoles, SegmentationScores, TeacherConfig, TeacherRun, evaluate};
 
 use super::output_guard::check_outputs;
@@ -40,15 +43,20 @@ fn percent(v: Option<f64>) -> String {
     v.map_or_else(|| "-".to_string(), |v| format!("{:.1} %", v * 100.0))
 }
 
-/// The scores as a text table.
+/// The scores as a text table; with `target_from`, the place-target columns too (the frame
+/// the target is foreground from).
 #[must_use]
-pub fn scores_table(scores: &SegmentationScores) -> String {
+pub fn scores_table(scores: &SegmentationScores, target_from: Option<usize>) -> String {
     let mut out = format!(
-        "at q > {}:\n{:<13} {:>6} {:>14} {:>16} {:>15}\n",
+        "at q > {}:\n{:<13} {:>6} {:>14} {:>16} {:>15}",
         scores.threshold, "phase", "frames", "object recall", "background FPR", "untouched FPR"
     );
+    if target_from.is_some() {
+        let _ = write!(out, " {:>14} {:>11}", "target recall", "target FPR");
+    }
+    out.push('\n');
     for p in &scores.phases {
-        let _ = writeln!(
+        let _ = write!(
             out,
             "{:<13} {:>6} {:>14} {:>16} {:>15}",
             p.phase,
@@ -56,6 +64,21 @@ pub fn scores_table(scores: &SegmentationScores) -> String {
             percent(p.object_recall),
             percent(p.background_fpr),
             percent(p.untouched_fpr)
+        );
+        if target_from.is_some() {
+            let _ = write!(
+                out,
+                " {:>14} {:>11}",
+                percent(p.target_recall),
+                percent(p.target_fpr)
+            );
+        }
+        out.push('\n');
+    }
+    if let Some(from) = target_from {
+        let _ = writeln!(
+            out,
+            "the place target is foreground from frame {from} (the start of the place)"
         );
     }
     out
@@ -68,7 +91,10 @@ pub fn run(
 ) -> Result<String, AppError> {
     let input = &options.input;
     check_outputs(&[input], options.out.as_slice(), options.force)?;
-    let episode = Arc::new(read_npz_file(input)?);
+    let started = Instant::now();
+    let bytes = read_bytes(input).map_err(umr_core::error::EpisodeError::from)?;
+    let episode = Arc::new(read_npz_bytes(&input.display().to_string(), &bytes)?);
+    let read_s = started.elapsed().as_secs_f64();
     let labels = options
         .eval
         .as_ref()
@@ -107,14 +133,28 @@ pub fn run(
         counts.bounded,
         counts.skipped,
     );
+    let mut write_s = None;
     if let Some(out) = &options.out {
         let mut segmented = (*episode).clone();
         segmentation
             .apply_to(&mut segmented)
             .map_err(|error| InFile::new(input.display(), error))?;
-        write_npz_file(out, &segmented, Compression::Deflated)?;
-        let _ = write!(report, "; wrote {}", out.display());
+        let writing = Instant::now();
+        // The points, colours and poses are the input's: copied as they are, still compressed.
+        write_npz_file_reusing(out, &segmented, Compression::Deflated, &bytes)?;
+        let seconds = writing.elapsed().as_secs_f64();
+        write_s = Some(seconds);
+        let _ = write!(
+            report,
+            "; read in {read_s:.2} s, wrote {} in {seconds:.2} s",
+            out.display(),
+        );
     }
+    let target_from = target_from_frame(
+        episode.world_from_ee(),
+        episode.gripper(),
+        options.config.place_radius_m,
+    );
     let scores = labels.map(|labels| {
         evaluate(
             &segmentation.foreground,
@@ -123,6 +163,7 @@ pub fn run(
             episode.gripper(),
             &options.roles,
             options.threshold,
+            target_from,
         )
     });
     if options.json {
@@ -130,6 +171,8 @@ pub fn run(
             "file": input.display().to_string(),
             "seconds": seconds,
             "stages_s": { "trees": trees_s, "comotion": comotion_s, "cues": cues_s },
+            "read_s": read_s,
+            "write_s": write_s,
             "comotion_queries": queries,
             "comotion_answers": {
                 "exact": counts.exact,
@@ -138,11 +181,13 @@ pub fn run(
             },
             "out": options.out.as_ref().map(|p| p.display().to_string()),
             "scores": scores,
+            "target_from_frame": (!options.roles.target.is_empty()).then_some(target_from),
         }))?);
     }
     if let Some(scores) = scores {
         report.push('\n');
-        report.push_str(&scores_table(&scores));
+        let shown = (!options.roles.target.is_empty()).then_some(target_from);
+        report.push_str(&scores_table(&scores, shown));
     }
     Ok(report)
 }

@@ -260,9 +260,15 @@ impl DesPanel {
         let Some(des) = &self.des else { return false };
         for object in &des.scene().objects {
             let c = object.world_from_obj.translation.vector;
+            let role = des.roles().get(object.id).map_or("", |r| r.name());
             let text = format!(
-                "object {} ({} points{}) at ({:.3}, {:.3}, {:.3})",
+                "object {} {role}{} ({} points{}) at ({:.3}, {:.3}, {:.3})",
                 object.id,
+                if des.is_perturbed(object.id) {
+                    ""
+                } else {
+                    ", kept in place"
+                },
                 object.obj_points.len(),
                 object
                     .label

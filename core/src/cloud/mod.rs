@@ -1,5 +1,6 @@
 //! Point clouds, whatever they belong to: bounds, the sampling spacing, Euclidean clusters, a
-//! spatial order, and exact nearest-neighbour search. Segmentation and the Data-Efficient
+//! spatial order, voxel downsampling, the support plane a scene stands on, and exact
+//! nearest-neighbour search. Segmentation and the Data-Efficient
 //! Strategy both build on this layer; it knows nothing of episodes.
 //!
 //! The search answers one question fast, "how far is the nearest point of this cloud": a
@@ -14,8 +15,11 @@ pub mod clusters;
 pub mod nearest;
 pub mod spacing;
 pub mod spatial_order;
+pub mod table_plane;
+pub mod voxel;
 
 pub use bounds::bounding_box;
 pub use clusters::euclidean_clusters;
 pub use nearest::CloudTree;
 pub use spacing::median_spacing_m;
+pub use table_plane::TablePlane;

@@ -1,14 +1,18 @@
 //! Which candidate groups of the reference frame follow the end-effector. A group whose points
 //! follow the end-effector, `x_t ≈ W T_{E,t} · W T_{E,r}⁻¹ · x_r`, better than they stay put, in
 //! most frames where the end-effector has moved away from the reference pose (before the first
-//! grasp when there are at least three such frames), is part of the gripper or arm, not an
-//! object; one that stays put in most of them is static; anything else is left alone.
+//! grasp when there are at least three such frames) and the group is seen, is part of the
+//! gripper or arm, not an object; one that stays put in most of them is static; anything else is
+//! left alone. A group is seen in a frame when at least a quarter of its points match under one
+//! of the two hypotheses: the arm passing between the camera and an object hides it, and a
+//! hidden object has not moved. A group seen in no tested frame is unseen: nothing says it
+//! moved, nor that it stayed.
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 use super::config::DesConfig;
 use super::objects::Group;
-use super::table::TablePlane;
+use crate::cloud::TablePlane;
 use crate::episode::Episode;
 use crate::episode::gripper::closed_runs;
 use crate::geometry::point_frames::{transform_point, vector_f64};
@@ -21,8 +25,10 @@ const TESTED_FRAMES: usize = 12;
 pub enum Motion {
     /// Follows the end-effector: gripper.
     Attached,
-    /// Stays put: an object.
+    /// Seen to stay put while the end-effector moved: an object.
     Static,
+    /// Never seen while the end-effector moved: an object if something supports it.
+    Unseen,
     /// Neither (an arm link, or something that moves on its own): left alone.
     Other,
 }
@@ -62,9 +68,9 @@ pub fn attachment(
     }
     let step = frames.len().div_ceil(TESTED_FRAMES);
     let test: Vec<usize> = frames.into_iter().step_by(step).collect();
-    let reference = episode.frame_points(reference_frame);
     let mut follows = vec![0usize; groups.len()];
     let mut stays = vec![0usize; groups.len()];
+    let mut seen = vec![0usize; groups.len()];
     for &t in &test {
         // Against what stands above the table only: the table would match anything moved
         // onto it.
@@ -87,22 +93,26 @@ pub fn attachment(
         };
         for (g, group) in groups.iter().enumerate() {
             let (mut with_ee, mut still) = (0usize, 0usize);
-            for &i in &group.members {
-                let p = reference[i];
+            for &p in &group.points {
                 with_ee += usize::from(matched(transform_point(&carry, p)));
                 still += usize::from(matched(p));
             }
+            if 4 * with_ee.max(still) < group.points.len() {
+                continue;
+            }
+            seen[g] += 1;
             follows[g] += usize::from(with_ee > still);
-            stays[g] += usize::from(still >= with_ee && 2 * still >= group.members.len());
+            stays[g] += usize::from(still >= with_ee);
         }
     }
-    #[allow(clippy::cast_precision_loss)]
-    let most = |count: usize| count as f64 >= config.attached_fraction * test.len() as f64;
-    follows
-        .iter()
-        .zip(&stays)
-        .map(|(&f, &s)| {
-            if most(f) {
+    (0..groups.len())
+        .map(|g| {
+            #[allow(clippy::cast_precision_loss)]
+            let most = |count: usize| count as f64 >= config.attached_fraction * seen[g] as f64;
+            let (f, s) = (follows[g], stays[g]);
+            if seen[g] == 0 {
+                Motion::Unseen
+            } else if most(f) {
                 Motion::Attached
             } else if most(s) {
                 Motion::Static

@@ -45,7 +45,7 @@ pub struct DesConfig {
     pub grasp_reach_m: f64,
     /// An object is attached to the end-effector (part of the gripper or arm) when its points
     /// follow the end-effector in at least this fraction of the frames where the end-effector
-    /// has moved away from the reference pose.
+    /// has moved away from the reference pose and the object is seen.
     pub attached_fraction: f64,
     /// End-effector motion that makes a frame count for the attachment test (3 cm).
     pub attached_motion_m: f64,
@@ -60,6 +60,13 @@ pub struct DesConfig {
     pub step_margin_rad: f64,
     /// Minimum gap between the footprints of two objects at their edited poses (5 mm).
     pub object_gap_m: f64,
+    /// Largest depth (m) one edited object may reach into another's box in any frame beyond
+    /// what it did in the source (2 mm: about half a sampling spacing of a table-top RGB-D
+    /// cloud; a place's intended contact stays within it).
+    pub penetration_m: f64,
+    /// Whether sampling perturbs the obstacles (objects the demonstration never touches) too:
+    /// on by default, so that the outputs vary the whole layout; off keeps them where they are.
+    pub perturb_obstacles: bool,
 }
 
 impl DesConfig {
@@ -115,6 +122,7 @@ impl DesConfig {
             ("step_margin_m", self.step_margin_m),
             ("step_margin_rad", self.step_margin_rad),
             ("object_gap_m", self.object_gap_m),
+            ("penetration_m", self.penetration_m),
         ];
         for (field, value) in distances {
             ConfigError::check(field, value, distance(value), "a finite distance >= 0")?;
@@ -167,6 +175,8 @@ impl Default for DesConfig {
             step_margin_m: 0.001,
             step_margin_rad: 0.02,
             object_gap_m: 0.005,
+            penetration_m: 0.002,
+            perturb_obstacles: true,
         }
     }
 }

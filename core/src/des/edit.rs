@@ -38,6 +38,8 @@ pub enum Rejection {
     StepLimit,
     /// The end-effector would go below the table.
     BelowTable,
+    /// An object would reach into another (in any frame).
+    Penetration,
 }
 
 impl Rejection {
@@ -49,6 +51,7 @@ impl Rejection {
             Self::Collision => "collision",
             Self::StepLimit => "step_limit",
             Self::BelowTable => "below_table",
+            Self::Penetration => "penetration",
         }
     }
 }
@@ -296,6 +299,20 @@ pub fn edit(
             }
         }
     }
+    let penetrates = |t: usize| {
+        let source: Vec<Pose> = scene.objects.iter().map(|o| o.source_poses[t]).collect();
+        let moved: Vec<Pose> = scene
+            .objects
+            .iter()
+            .zip(&objects)
+            .map(|(o, corrections)| corrections[t] * o.source_poses[t])
+            .collect();
+        let depth = deepest_penetration_m(scene, &moved);
+        depth > config.penetration_m && depth > deepest_penetration_m(scene, &source) + 1e-4
+    };
+    if (0..frames).any(penetrates) {
+        return Err(Rejection::Penetration);
+    }
     let (src_t, src_r) = largest_steps(world_from_ee);
     let (new_t, new_r) = largest_steps(&edited);
     if new_t > config.step_scale * src_t + config.step_margin_m
@@ -315,6 +332,46 @@ pub fn edit(
         corrections: c,
         object_corrections: objects,
     })
+}
+
+/// The deepest reach (m) of one object's points into another's box, with every object at the
+/// pose given (indexed by object id): for a point inside the box, the distance to the box's
+/// nearest face. Pairs whose world boxes do not meet are skipped.
+#[must_use]
+pub fn deepest_penetration_m(scene: &Scene, world_from_obj: &[Pose]) -> f64 {
+    let objects = &scene.objects;
+    let world_boxes: Vec<([f32; 3], [f32; 3])> = objects
+        .iter()
+        .map(|o| {
+            let corners: Vec<[f32; 3]> = (0..8)
+                .map(|k| {
+                    let (lo, hi) = o.obj_box;
+                    let corner = [0, 1, 2].map(|a| if k >> a & 1 == 0 { lo[a] } else { hi[a] });
+                    transform_point(&world_from_obj[o.id], corner)
+                })
+                .collect();
+            crate::cloud::bounding_box(&corners)
+        })
+        .collect();
+    let mut deepest = 0.0f64;
+    for a in objects {
+        for b in objects {
+            let (wa, wb) = (world_boxes[a.id], world_boxes[b.id]);
+            if a.id == b.id || (0..3).any(|k| wa.1[k] < wb.0[k] || wb.1[k] < wa.0[k]) {
+                continue;
+            }
+            let b_from_a = world_from_obj[b.id].inverse() * world_from_obj[a.id];
+            let (lo, hi) = b.obj_box;
+            for p in &a.obj_points {
+                let q = transform_point(&b_from_a, *p);
+                let depth = (0..3)
+                    .map(|k| (q[k] - lo[k]).min(hi[k] - q[k]))
+                    .fold(f32::INFINITY, f32::min);
+                deepest = deepest.max(f64::from(depth));
+            }
+        }
+    }
+    deepest
 }
 
 /// Move the points of frame `t` (`points`, in place) as the edit says.

@@ -6,7 +6,7 @@
 use nalgebra::{Point3, Vector3};
 
 use super::objects::SceneObject;
-use super::table::TablePlane;
+use crate::cloud::TablePlane;
 use crate::geometry::Pose;
 use crate::geometry::point_frames::{point_f64, vector_f64};
 

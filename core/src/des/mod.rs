@@ -1,7 +1,7 @@
 //! The Data-Efficient Strategy (paper Section III-C, eq. 13): stage-aware point-cloud editing
 //! that multiplies a few demonstrations into many.
 //!
-//! [`scene`] finds the table ([`table`]), the objects and the gripper, and what every point of
+//! [`scene`] finds the table ([`crate::cloud::TablePlane`]), the objects and the gripper, and what every point of
 //! every frame belongs to; [`stages`] splits the demonstration into free-space motion and
 //! interaction segments; [`perturbation`] draws a rigid perturbation per object; [`edit`] moves
 //! the end-effector (eq. 13 inside interactions, a minimum-jerk blend of the corrections in
@@ -19,13 +19,14 @@ pub mod edit;
 pub mod export;
 pub mod footprint;
 pub mod foreground;
+pub mod object_model;
 pub mod objects;
 pub mod perturbation;
 pub mod reference_frame;
 pub mod report;
+pub mod roles;
 pub mod scene;
 pub mod stages;
-pub mod table;
 pub mod tracking;
 
 use std::collections::BTreeMap;
@@ -38,6 +39,7 @@ pub use export::{ExportError, ExportEvent, ExportOptions, ExportSummary, export}
 pub use objects::SceneObject;
 pub use perturbation::PlanarPerturbation;
 pub use report::{DesReport, EpisodeReport, FailedDraw, ObjectReport};
+pub use roles::ObjectRole;
 pub use scene::Scene;
 pub use stages::{Stage, StageKind};
 pub use tracking::Carry;
@@ -102,6 +104,7 @@ pub struct Des {
     source: Arc<Episode>,
     scene: Scene,
     stages: Vec<Stage>,
+    roles: Vec<ObjectRole>,
     config: DesConfig,
 }
 
@@ -166,10 +169,12 @@ impl Des {
         config.validate()?;
         let scene = Scene::analyse(&source, &config)?;
         let stages = stages::find_stages(&scene, source.world_from_ee(), &config);
+        let roles = roles::roles(&scene, &stages);
         Ok(Self {
             source,
             scene,
             stages,
+            roles,
             config,
         })
     }
@@ -190,6 +195,23 @@ impl Des {
     #[must_use]
     pub fn stages(&self) -> &[Stage] {
         &self.stages
+    }
+
+    /// The role of every object, indexed by object id.
+    #[must_use]
+    pub fn roles(&self) -> &[ObjectRole] {
+        &self.roles
+    }
+
+    /// Whether sampling perturbs object `j`: the carried objects and the place targets always,
+    /// the obstacles when [`DesConfig::perturb_obstacles`] says so.
+    #[must_use]
+    pub fn is_perturbed(&self, j: usize) -> bool {
+        match self.roles.get(j) {
+            Some(ObjectRole::Carried | ObjectRole::PlaceTarget) => true,
+            Some(ObjectRole::Obstacle) => self.config.perturb_obstacles,
+            None => false,
+        }
     }
 
     /// The settings it was analysed with.
@@ -290,7 +312,7 @@ impl Des {
                         self.config.translate_m,
                         self.config.yaw_rad,
                     );
-                    if o.movable {
+                    if self.is_perturbed(o.id) {
                         p
                     } else {
                         PlanarPerturbation::default()

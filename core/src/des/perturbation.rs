@@ -9,7 +9,7 @@
 
 use nalgebra::{Translation3, Unit, UnitQuaternion, Vector3};
 
-use super::table::TablePlane;
+use crate::cloud::TablePlane;
 use crate::geometry::Pose;
 use crate::rng::SplitMix64;
 

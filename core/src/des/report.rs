@@ -1,12 +1,14 @@
 //! `des.json`, the record of an augmentation run: the source, and per written episode its file,
-//! seed, the objects with their centroid and perturbation `H'_obj H_obj⁻¹` (4×4, row-major),
-//! the stages (half-open, with their object or `null`) and the draws rejected before it, by
+//! seed, the objects with their role (`carried`, `place_target`, `obstacle`), whether sampling
+//! perturbs them, their centroid and perturbation `H'_obj H_obj⁻¹` (4×4, row-major), the
+//! stages (half-open, with the object that owns them or `null`) and the draws rejected before it, by
 //! reason; and the outputs for which no draw was accepted.
 
 use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use super::roles::ObjectRole;
 use super::stages::Stage;
 use super::{Augmentation, Des};
 use crate::geometry::se3::to_rows;
@@ -16,6 +18,10 @@ use crate::geometry::se3::to_rows;
 pub struct ObjectReport {
     /// Object id.
     pub id: usize,
+    /// What it is to the demonstration.
+    pub role: ObjectRole,
+    /// Whether sampling perturbs it.
+    pub perturbed: bool,
     /// Centroid in the reference frame (world, m).
     pub centroid: [f64; 3],
     /// `H'_obj H_obj⁻¹`, 4×4 row-major.
@@ -83,6 +89,8 @@ impl DesReport {
                     let c = o.world_from_obj.translation.vector;
                     ObjectReport {
                         id: o.id,
+                        role: des.roles()[o.id],
+                        perturbed: des.is_perturbed(o.id),
                         centroid: [c.x, c.y, c.z],
                         perturbation: to_rows(perturbation),
                     }

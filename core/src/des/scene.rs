@@ -8,19 +8,42 @@
 //! 5. [`super::attachment`]: which groups follow the end-effector (the gripper) and which stay
 //!    (objects, accepted when supported);
 //! 6. [`super::tracking`]: each object's pose over the demonstration, through its carries;
-//! 7. [`super::classes`]: what every point of every frame belongs to.
+//! 7. [`super::object_model`]: each object's points gathered over the frames where it stands
+//!    still;
+//! 8. [`super::classes`]: what every point of every frame belongs to.
 
 use super::DesError;
 use super::attachment::attachment;
 use super::classes::{PointClass, classify};
 use super::config::DesConfig;
 use super::foreground::PointForeground;
+use super::object_model::gather;
+use super::objects::GripperPoints;
 use super::objects::{SceneObject, objects_and_gripper, reference_groups};
 use super::reference_frame::settled_frame;
-use super::table::TablePlane;
 use super::tracking::{Carry, track};
+use crate::cloud::TablePlane;
 use crate::cloud::median_spacing_m;
 use crate::episode::Episode;
+
+/// What the later steps of the analysis ([`super::object_model`], [`super::classes`]) read of
+/// the earlier ones.
+pub struct AnalysisInputs<'a> {
+    /// The source.
+    pub episode: &'a Episode,
+    /// Its foreground and labels.
+    pub foreground: &'a PointForeground,
+    /// The gripper's points.
+    pub gripper: &'a GripperPoints,
+    /// The carries, with their objects.
+    pub carries: &'a [Carry],
+    /// The support plane.
+    pub table: &'a TablePlane,
+    /// The matching distance (m).
+    pub match_m: f32,
+    /// The sampling spacing (m).
+    pub spacing_m: f32,
+}
 
 /// Everything DES needs to know about a source demonstration.
 pub struct Scene {
@@ -60,13 +83,7 @@ impl Scene {
             .collect();
         let table = TablePlane::fit(&background, f64::from(spacing_m).max(0.005), 7)
             .ok_or(DesError::NoTable)?;
-        let reference_frame = settled_frame(
-            episode,
-            &foreground.is_foreground,
-            &table,
-            spacing_m,
-            config,
-        );
+        let reference_frame = settled_frame(episode, &table, spacing_m, config);
         let groups = reference_groups(
             episode,
             &foreground,
@@ -77,17 +94,20 @@ impl Scene {
         );
         let match_m = (config.match_spacings * spacing_m).max(config.min_match_m);
         let motions = attachment(episode, &table, reference_frame, &groups, match_m, config);
-        let (mut objects, gripper) = objects_and_gripper(
-            episode,
-            &foreground,
-            &table,
-            reference_frame,
-            &groups,
-            &motions,
-            config,
-        );
+        let (mut objects, gripper) =
+            objects_and_gripper(episode, &table, reference_frame, &groups, &motions, config);
         let carries = track(episode, &mut objects, config);
-        let classes = classify(episode, &objects, &gripper, &foreground, match_m, config);
+        let inputs = AnalysisInputs {
+            episode,
+            foreground: &foreground,
+            gripper: &gripper,
+            carries: &carries,
+            table: &table,
+            match_m,
+            spacing_m,
+        };
+        gather(&inputs, &mut objects, config);
+        let classes = classify(&inputs, &objects, config);
         Ok(Self {
             reference_frame,
             table,

@@ -4,8 +4,9 @@
 //! - grasp skill: from the frame the end-effector enters the skill radius around object j (its
 //!   points at the pre-grasp pose), through the closing, until it leaves that radius;
 //! - carry: free-space motion with the object held, up to the place skill;
-//! - place skill: from the frame it enters the skill radius around its own pose at the
-//!   opening, through the opening, until the retreat leaves the radius;
+//! - place skill: the place window of the carry ([`crate::episode::place_window`]): from the
+//!   frame it enters the skill radius around its own pose at the opening, through the opening,
+//!   until the retreat leaves the radius;
 //!
 //! and motion before, between and after. The grasp belongs to object j, the place to the
 //! object the released object rests on (its footprint covers the released centroid, and it is
@@ -17,6 +18,8 @@ use serde::Serialize;
 use super::config::DesConfig;
 use super::footprint::{Footprint, distance_to_object};
 use super::scene::Scene;
+use crate::episode::gripper::ClosedRun;
+use crate::episode::place_window::place_window;
 use crate::geometry::Pose;
 
 /// What a stage is.
@@ -131,21 +134,12 @@ pub fn find_stages(scene: &Scene, world_from_ee: &[Pose], config: &DesConfig) ->
             grasp_end += 1;
         }
         let grasp_end = grasp_end.min(t_count);
-        let release = position(open.min(t_count - 1));
-        let near_release = |t: usize| (position(t) - release).norm() < config.skill_radius_m;
-        let (place_start, place_end, target) = if open < t_count {
-            let mut start = open;
-            while start > grasp_end && near_release(start - 1) {
-                start -= 1;
-            }
-            let mut end = open + 1;
-            while end < t_count && near_release(end) {
-                end += 1;
-            }
-            (start, end, support(scene, j, open))
-        } else {
-            (t_count, t_count, None)
-        };
+        let run = ClosedRun { close, open };
+        let (place_start, place_end, target) =
+            match place_window(world_from_ee, &run, config.skill_radius_m, grasp_end) {
+                Some(window) => (window.start, window.end, support(scene, j, open)),
+                None => (t_count, t_count, None),
+            };
         push(&mut out, StageKind::Motion, cursor, grasp_start, None);
         push(&mut out, StageKind::Grasp, grasp_start, grasp_end, Some(j));
         push(&mut out, StageKind::Carry, grasp_end, place_start, Some(j));

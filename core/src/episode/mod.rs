@@ -1,5 +1,5 @@
 //! Episode data: the [`Episode`] model, the NPY/NPZ codec, the gripper's closed runs and
-//! events, the layer names, which points World Flow carries, ground truth, summaries and
+//! events, the place window around a release, the layer names, which points World Flow carries, ground truth, summaries and
 //! subsampling.
 
 pub mod foreground;
@@ -9,6 +9,7 @@ pub mod layer_names;
 pub mod model;
 pub mod npy;
 pub mod npz;
+pub mod place_window;
 pub mod subsample;
 pub mod summary;
 pub mod truth;

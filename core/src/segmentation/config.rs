@@ -51,9 +51,24 @@ pub struct TeacherConfig {
     /// point within `proximity_spacings` spacings of the held object's points scores 1, and the
     /// score falls to 0 at twice that.
     pub proximity_spacings: f64,
-    /// The held object sweeps a point only where it moves: carried frames closer than this to
-    /// the grasp or the release pose of the end-effector do not sweep (2 cm).
+    /// The carried object touches a static point only once it has left its grasp: carried
+    /// frames whose end-effector is closer than this to its pose at the closing do not touch
+    /// (2 cm; what lay beside the object before anything moved is not an interaction).
     pub sweep_rest_m: f64,
+    /// Points at least this high above the support plane can be interaction targets (1 cm,
+    /// above depth noise; the same rule as `DesConfig::min_height_m`): the table itself, which
+    /// every placed object touches, never is.
+    pub min_height_m: f64,
+    /// A place begins where the end-effector comes within this distance of its pose at the
+    /// release ([`crate::episode::place_window`]; 5 cm, as `DesConfig::skill_radius_m`).
+    pub place_radius_m: f64,
+    /// The place target grows from its contact points through the static points above the
+    /// table that are closer than this many sampling spacings (at least
+    /// [`Self::min_cluster_m`]).
+    pub cluster_spacings: f64,
+    /// Lower bound of that joining distance (1.5 cm: an object's faces seen at a grazing angle
+    /// are sampled more sparsely than the table; as `DesConfig::min_cluster_m`).
+    pub min_cluster_m: f64,
 }
 
 impl Default for TeacherConfig {
@@ -71,6 +86,10 @@ impl Default for TeacherConfig {
             reach_m: 0.3,
             proximity_spacings: 1.0,
             sweep_rest_m: 0.02,
+            min_height_m: 0.01,
+            place_radius_m: 0.05,
+            cluster_spacings: 3.0,
+            min_cluster_m: 0.015,
         }
     }
 }
@@ -144,11 +163,24 @@ impl TeacherConfig {
             positive(self.proximity_spacings),
             "a number > 0",
         )?;
+        for (field, value) in [
+            ("sweep_rest_m", self.sweep_rest_m),
+            ("min_height_m", self.min_height_m),
+            ("place_radius_m", self.place_radius_m),
+            ("min_cluster_m", self.min_cluster_m),
+        ] {
+            ConfigError::check(
+                field,
+                value,
+                value.is_finite() && value >= 0.0,
+                "a finite distance >= 0",
+            )?;
+        }
         ConfigError::check(
-            "sweep_rest_m",
-            self.sweep_rest_m,
-            self.sweep_rest_m.is_finite() && self.sweep_rest_m >= 0.0,
-            "a finite distance >= 0",
+            "cluster_spacings",
+            self.cluster_spacings,
+            positive(self.cluster_spacings),
+            "a number > 0",
         )
     }
 

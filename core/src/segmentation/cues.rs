@@ -14,9 +14,9 @@
 //! * `e_con` (contact): during the carry, a point on `H` in its own frame `E_t` is inside the
 //!   closed gripper; after the opening o, until the next closing, a point on `H` in the frame of
 //!   the last carried pose `C_{o−1}` is where the held object was released.
-//! * `e_sweep`: a world-static point (`e_mov < ½`) that the held object passes over while it
-//!   moves, i.e. on the union of `C_t · H_t` over the carried frames away from the grasp and
-//!   release poses.
+//! * `e_sweep`: a static target the held object interacts with ([`super::targets`]): a
+//!   point it touched, from the frame it touched it on, and the object a release leaves it on,
+//!   from the start of the place on.
 //!
 //! "Falls on" is a proximity score: 1 within `κ·s` of the nearest point and 0 beyond `2κ·s`,
 //! where s is the median sampling spacing of the episode's clouds and κ is
@@ -25,9 +25,10 @@
 
 use super::comotion::{EgoClouds, PointTransform};
 use super::config::TeacherConfig;
+use super::targets::{Carried, Touches, place_target, support_plane};
 use crate::cloud::nearest::CloudTree;
 use crate::cloud::spacing::frames_spacing_m;
-use crate::episode::gripper::closed_runs;
+use crate::episode::gripper::{ClosedRun, closed_runs};
 use crate::geometry::se3::translation_distance_m;
 
 /// Hermite smoothstep of `x` between `lo` and `hi`, in [0, 1].
@@ -80,14 +81,55 @@ pub fn sampling_spacing_m(clouds: &EgoClouds) -> f32 {
     frames_spacing_m(&clouds.clouds)
 }
 
+/// Frames of a carry that [`persistent`] checks a held point against.
+const PERSISTENCE_FRAMES: usize = 16;
+
+/// The points of `per_frame` (what co-moves in each frame of a carry, in end-effector
+/// coordinates) that co-move persistently: within one proximity scale of a co-moving point in
+/// at least a quarter of up to [`PERSISTENCE_FRAMES`] frames spread over the carry. What the
+/// gripper holds is held through the whole carry; a static point that one frame's noise makes
+/// look co-moving is not.
+fn persistent(per_frame: &[Vec<[f32; 3]>], scale: f32) -> Vec<[f32; 3]> {
+    let seen: Vec<&Vec<[f32; 3]>> = per_frame.iter().filter(|f| !f.is_empty()).collect();
+    let step = seen.len().div_ceil(PERSISTENCE_FRAMES).max(1);
+    let trees: Vec<CloudTree> = seen
+        .iter()
+        .step_by(step)
+        .map(|f| CloudTree::new(f))
+        .collect();
+    let need = trees.len().div_ceil(4);
+    // Counted until the answer is known: enough support, or too few trees left to reach it.
+    let held = |p: &[f32; 3]| {
+        let mut support = 0;
+        for (k, tree) in trees.iter().enumerate() {
+            if support >= need || support + (trees.len() - k) < need {
+                break;
+            }
+            support += usize::from(tree.nearest_within_m(*p, scale).is_some());
+        }
+        support >= need
+    };
+    let all: Vec<[f32; 3]> = per_frame.iter().flatten().copied().collect();
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        all.into_par_iter().filter(|p| held(p)).collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    all.into_iter().filter(|p| held(p)).collect()
+}
+
 /// The part of `held` (end-effector coordinates of what co-moves during the carry that starts
 /// at frame c) that was already there, world-static, before the end-effector arrived: the
 /// grasped object without the gripper's own links and fingers, which co-move in every frame.
-/// The reference is the scene of the last frames before c in which the end-effector was at
-/// least four proximity scales away from its grasp pose, seen from the grasp pose. Without such
-/// frames (the episode starts in a grasp) `held` is kept whole.
+/// The reference is the world-static part (`e_mov < ½`) of the scene of the last frames before
+/// c in which the end-effector was at least four proximity scales away from its grasp pose,
+/// seen from the grasp pose: the arm and the fingers co-move there, and a link that slid along
+/// itself would otherwise still look "there before". Without such frames (the episode starts
+/// in a grasp) `held` is kept whole.
 fn grasped_object(
     clouds: &EgoClouds,
+    mov: &[f32],
     c: usize,
     held: Vec<[f32; 3]>,
     scale: f32,
@@ -109,10 +151,13 @@ fn grasped_object(
         }
         used += 1;
         let world_from_ee = PointTransform::new(&poses[t]);
+        let n = clouds.clouds[t].len();
         before.extend(
             clouds.clouds[t]
                 .iter()
-                .map(|p| grasp_from_world.apply(world_from_ee.apply(*p)))
+                .zip(&mov[t * n..(t + 1) * n])
+                .filter(|&(_, &m)| m < 0.5)
+                .map(|(p, _)| grasp_from_world.apply(world_from_ee.apply(*p)))
                 .filter(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() <= reach),
         );
     }
@@ -123,6 +168,36 @@ fn grasped_object(
     held.into_iter()
         .filter(|p| before.nearest_within_m(*p, scale).is_some())
         .collect()
+}
+
+/// What the gripper holds during the carry `run`, in end-effector coordinates: the points
+/// within reach of the grip site that co-move (`e_mov ≥ ½`), [`persistent`]ly, and were there
+/// before the end-effector arrived ([`grasped_object`]).
+fn held_object(
+    clouds: &EgoClouds,
+    mov: &[f32],
+    run: ClosedRun,
+    scale: f32,
+    config: &TeacherConfig,
+) -> Vec<[f32; 3]> {
+    let n = clouds.clouds.first().map_or(0, Vec::len);
+    #[allow(clippy::cast_possible_truncation)]
+    let reach = config.reach_m as f32;
+    let per_frame: Vec<Vec<[f32; 3]>> = (run.close..run.open)
+        .map(|t| {
+            clouds.clouds[t]
+                .iter()
+                .enumerate()
+                .filter(|&(i, p)| {
+                    let norm = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+                    mov[t * n + i] >= 0.5 && norm <= reach
+                })
+                .map(|(_, p)| *p)
+                .collect()
+        })
+        .collect();
+    let held = persistent(&per_frame, scale);
+    grasped_object(clouds, mov, run.close, held, scale, config)
 }
 
 /// All four cues from g (frame-major T·N) for the episode's clouds and gripper.
@@ -140,47 +215,38 @@ pub fn cues(clouds: &EgoClouds, g: &[f32], gripper: &[f64], config: &TeacherConf
         sweep: vec![0.0; mov.len()],
         mov,
     };
-    let scale = (sampling_spacing_m(clouds) * config.proximity_spacings as f32).max(1e-4);
-    let reach = config.reach_m as f32;
+    let spacing = sampling_spacing_m(clouds);
+    let scale = (spacing * config.proximity_spacings as f32).max(1e-4);
+    let table = support_plane(clouds, &out.mov, spacing);
+    let mut targets = Vec::new();
     let carries = closed_runs(gripper);
     let poses = &clouds.world_from_ee;
     for (j, run) in carries.iter().enumerate() {
         let (c, o) = (run.close, run.open);
-        // What the gripper holds, in end-effector coordinates, and where it sweeps in W.
-        let mut held = Vec::new();
-        let mut swept = Vec::new();
-        let (grasp_pose, release_pose) = (&poses[c], &poses[o - 1]);
-        for (t, pose) in poses.iter().enumerate().take(o).skip(c) {
-            let world_from_ee = PointTransform::new(pose);
-            let moving = translation_distance_m(pose, grasp_pose) > config.sweep_rest_m
-                && translation_distance_m(pose, release_pose) > config.sweep_rest_m;
-            for (i, p) in clouds.clouds[t].iter().enumerate() {
-                let norm = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
-                if out.mov[t * n + i] >= 0.5 && norm <= reach {
-                    held.push(*p);
-                    if moving {
-                        swept.push((*p, world_from_ee.apply(*p)));
-                    }
-                }
-            }
-        }
-        let held = grasped_object(clouds, c, held, scale, config);
+        let held = held_object(clouds, &out.mov, *run, scale, config);
         if held.is_empty() {
             continue;
         }
         let held_tree = CloudTree::new(&held);
-        // Only the grasped object sweeps: keep the world points whose end-effector coordinates
-        // lie on it.
-        let swept: Vec<[f32; 3]> = swept
-            .into_iter()
-            .filter(|(in_ee, _)| held_tree.nearest_within_m(*in_ee, scale).is_some())
-            .map(|(_, world)| world)
-            .collect();
-        let swept_tree = CloudTree::new(&swept);
+        if let Some(table) = &table {
+            let carried = Carried {
+                clouds,
+                mov: &out.mov,
+                run: *run,
+                held: &held,
+                held_tree: &held_tree,
+                scale_m: scale,
+                table,
+            };
+            let touches = Touches::find(&carried, config);
+            let target = place_target(&carried, config, spacing)
+                .map(|(points, from)| (CloudTree::new(&points), from));
+            targets.push((touches, target));
+        }
         let before = if j == 0 { 0 } else { carries[j - 1].open };
         let after = carries.get(j + 1).map_or(frames, |next| next.close);
-        let grasp_from_world = PointTransform::new(&grasp_pose.inverse());
-        let release_from_world = PointTransform::new(&release_pose.inverse());
+        let grasp_from_world = PointTransform::new(&poses[c].inverse());
+        let release_from_world = PointTransform::new(&poses[o - 1].inverse());
         let frame_cues = |t: usize| {
             let world_from_ee = PointTransform::new(&poses[t]);
             let near = |tree: &CloudTree, p: [f32; 3]| {
@@ -189,7 +255,6 @@ pub fn cues(clouds: &EgoClouds, g: &[f32], gripper: &[f64], config: &TeacherConf
             };
             let mut app = vec![0.0f32; n];
             let mut con = vec![0.0f32; n];
-            let mut sweep = vec![0.0f32; n];
             for (i, p) in clouds.clouds[t].iter().enumerate() {
                 let world = world_from_ee.apply(*p);
                 if t < c {
@@ -199,11 +264,8 @@ pub fn cues(clouds: &EgoClouds, g: &[f32], gripper: &[f64], config: &TeacherConf
                 } else {
                     con[i] = near(&held_tree, release_from_world.apply(world));
                 }
-                if !swept_tree.is_empty() && out.mov[t * n + i] < 0.5 {
-                    sweep[i] = near(&swept_tree, world);
-                }
             }
-            (t, app, con, sweep)
+            (t, app, con)
         };
         #[cfg(feature = "parallel")]
         let per_frame: Vec<_> = {
@@ -212,18 +274,65 @@ pub fn cues(clouds: &EgoClouds, g: &[f32], gripper: &[f64], config: &TeacherConf
         };
         #[cfg(not(feature = "parallel"))]
         let per_frame: Vec<_> = (before..after).map(frame_cues).collect();
-        for (t, app, con, sweep) in per_frame {
+        for (t, app, con) in per_frame {
             let range = t * n..(t + 1) * n;
             for (slot, v) in out.app[range.clone()].iter_mut().zip(app) {
                 *slot = slot.max(v);
             }
-            for (slot, v) in out.con[range.clone()].iter_mut().zip(con) {
-                *slot = slot.max(v);
-            }
-            for (slot, v) in out.sweep[range].iter_mut().zip(sweep) {
+            for (slot, v) in out.con[range].iter_mut().zip(con) {
                 *slot = slot.max(v);
             }
         }
     }
+    if !targets.is_empty() {
+        sweep(clouds, &targets, scale, &mut out.sweep);
+    }
     out
+}
+
+/// `e_sweep` of every frame from the carries' targets: the proximity to what was touched up to
+/// the frame, and to a place target from its start on.
+fn sweep(
+    clouds: &EgoClouds,
+    targets: &[(Touches, Option<(CloudTree, usize)>)],
+    scale: f32,
+    sweep: &mut [f32],
+) {
+    let n = clouds.clouds.first().map_or(0, Vec::len);
+    let frame_sweep = |t: usize| {
+        let world_from_ee = PointTransform::new(&clouds.world_from_ee[t]);
+        let trees: Vec<&CloudTree> = targets
+            .iter()
+            .flat_map(|(touches, target)| {
+                let place = target
+                    .as_ref()
+                    .filter(|(_, from)| t >= *from)
+                    .map(|(tree, _)| tree);
+                touches.up_to(t).into_iter().chain(place)
+            })
+            .collect();
+        clouds.clouds[t]
+            .iter()
+            .map(|p| {
+                let world = world_from_ee.apply(*p);
+                trees
+                    .iter()
+                    .filter_map(|tree| tree.nearest_within_m(world, 2.0 * scale))
+                    .map(|d| proximity(d, scale))
+                    .fold(0.0f32, f32::max)
+            })
+            .collect::<Vec<f32>>()
+    };
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        sweep
+            .par_chunks_mut(n.max(1))
+            .enumerate()
+            .for_each(|(t, slots)| slots.copy_from_slice(&frame_sweep(t)));
+    }
+    #[cfg(not(feature = "parallel"))]
+    for (t, slots) in sweep.chunks_mut(n.max(1)).enumerate() {
+        slots.copy_from_slice(&frame_sweep(t));
+    }
 }

@@ -1,13 +1,17 @@
 //! Scoring a foreground against per-point instance labels: recall on the manipulated
 //! object(s) and false-positive rates on the background and on objects that are never touched,
 //! at `q > threshold`, pooled over the episode and per phase (pre-grasp: before the first
-//! closing; carried: gripper closed; post-release: from the last opening on). Robot points and
-//! supports (objects something is placed on) are not scored. Label numbers differ between
-//! datasets, so the roles are parameters.
+//! closing; carried: gripper closed; post-release: from the last opening on). A place target
+//! (the object something is placed on) is foreground from the start of the place on (the place
+//! window of the first carry that opens, [`crate::episode::place_window`]): it is scored by
+//! recall from that frame on and by its false-positive rate before it. Robot points are not
+//! scored. Label numbers differ between datasets, so the roles are parameters.
 
 use serde::Serialize;
 
 use crate::episode::gripper::{closed_runs, is_closed};
+use crate::episode::place_window::place_window;
+use crate::geometry::Pose;
 
 /// Which labels play which role; any label not listed is background.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -18,6 +22,8 @@ pub struct LabelRoles {
     pub ignored: Vec<i64>,
     /// Objects never touched: scored like background, separately.
     pub untouched: Vec<i64>,
+    /// Place targets: foreground from the start of the place on, background before it.
+    pub target: Vec<i64>,
 }
 
 impl LabelRoles {
@@ -28,8 +34,20 @@ impl LabelRoles {
             manipulated: vec![1],
             ignored: vec![2, 3, 4],
             untouched: Vec::new(),
+            target: Vec::new(),
         }
     }
+}
+
+/// The frame a place target is foreground from: the start of the place window of the first
+/// carry that opens (`radius_m` as `TeacherConfig::place_radius_m`), the frame count when none
+/// does.
+#[must_use]
+pub fn target_from_frame(world_from_ee: &[Pose], gripper: &[f64], radius_m: f64) -> usize {
+    closed_runs(gripper)
+        .iter()
+        .find_map(|run| place_window(world_from_ee, run, radius_m, run.close))
+        .map_or(gripper.len(), |window| window.start)
 }
 
 /// Scores of one phase.
@@ -51,6 +69,14 @@ pub struct PhaseScores {
     pub untouched_points: usize,
     /// Share of them above the threshold.
     pub untouched_fpr: Option<f64>,
+    /// Place-target points from the start of the place on.
+    pub target_points_after: usize,
+    /// Share of them above the threshold.
+    pub target_recall: Option<f64>,
+    /// Place-target points before the start of the place.
+    pub target_points_before: usize,
+    /// Share of them above the threshold.
+    pub target_fpr: Option<f64>,
 }
 
 /// Scores of an episode.
@@ -76,13 +102,16 @@ struct Counts {
     object: [usize; 2],
     background: [usize; 2],
     untouched: [usize; 2],
+    target_after: [usize; 2],
+    target_before: [usize; 2],
 }
 
 fn ratio([hit, all]: [usize; 2]) -> Option<f64> {
     (all > 0).then(|| hit as f64 / all as f64)
 }
 
-/// Score `foreground` (T·N, frame-major) against `labels` (T·N).
+/// Score `foreground` (T·N, frame-major) against `labels` (T·N); place-target labels count as
+/// foreground from frame `target_from` on ([`target_from_frame`]).
 #[must_use]
 pub fn evaluate(
     foreground: &[f32],
@@ -91,6 +120,7 @@ pub fn evaluate(
     gripper: &[f64],
     roles: &LabelRoles,
     threshold: f64,
+    target_from: usize,
 ) -> SegmentationScores {
     let frames = gripper.len();
     let carries = closed_runs(gripper);
@@ -118,6 +148,12 @@ pub fn evaluate(
                 let c = &mut counts[p];
                 let slot = if roles.manipulated.contains(&label) {
                     &mut c.object
+                } else if roles.target.contains(&label) {
+                    if t >= target_from {
+                        &mut c.target_after
+                    } else {
+                        &mut c.target_before
+                    }
                 } else if roles.ignored.contains(&label) {
                     continue;
                 } else if roles.untouched.contains(&label) {
@@ -144,6 +180,10 @@ pub fn evaluate(
                 background_fpr: ratio(c.background),
                 untouched_points: c.untouched[1],
                 untouched_fpr: ratio(c.untouched),
+                target_points_after: c.target_after[1],
+                target_recall: ratio(c.target_after),
+                target_points_before: c.target_before[1],
+                target_fpr: ratio(c.target_before),
             })
             .collect(),
     }

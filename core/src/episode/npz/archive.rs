@@ -54,7 +54,7 @@ fn inflate(raw: &[u8], size: usize, name: &str) -> Result<Vec<u8>, EpisodeErrorK
 /// call into a buffer of their declared size; the CRC-32 of every entry is checked.
 pub fn read_npz_entries(bytes: &[u8]) -> Result<Vec<NpzEntry<'_>>, EpisodeErrorKind> {
     let mut archive = ZipArchive::new(Cursor::new(bytes)).map_err(zip_error)?;
-    let mut entries = Vec::with_capacity(archive.len());
+    let mut raw_entries = Vec::with_capacity(archive.len());
     for i in 0..archive.len() {
         let file = archive
             .by_index_raw(i)
@@ -84,7 +84,46 @@ pub fn read_npz_entries(bytes: &[u8]) -> Result<Vec<NpzEntry<'_>>, EpisodeErrorK
             .checked_add(compressed)
             .and_then(|end| bytes.get(start..end))
             .ok_or_else(|| EpisodeErrorKind::Archive(format!("entry `{name}` is truncated")))?;
-        let data: Cow<'_, [u8]> = match method {
+        raw_entries.push(RawEntry {
+            name,
+            method,
+            crc,
+            size,
+            raw,
+        });
+    }
+    // Inflating is most of a read: the entries in parallel, with the `parallel` feature.
+    #[cfg(feature = "parallel")]
+    let entries = {
+        use rayon::prelude::*;
+        raw_entries.into_par_iter().map(RawEntry::decode).collect()
+    };
+    #[cfg(not(feature = "parallel"))]
+    let entries = raw_entries.into_iter().map(RawEntry::decode).collect();
+    entries
+}
+
+/// An entry as it lies in the archive.
+struct RawEntry<'a> {
+    name: String,
+    method: CompressionMethod,
+    crc: u32,
+    size: usize,
+    raw: &'a [u8],
+}
+
+impl<'a> RawEntry<'a> {
+    /// Its key and `.npy` bytes, inflated and checked against its CRC-32.
+    fn decode(self) -> Result<NpzEntry<'a>, EpisodeErrorKind> {
+        let Self {
+            name,
+            method,
+            crc,
+            size,
+            raw,
+        } = self;
+        let compressed = raw.len();
+        let data: Cow<'a, [u8]> = match method {
             CompressionMethod::Stored if compressed == size => Cow::Borrowed(raw),
             CompressionMethod::Stored => {
                 return Err(EpisodeErrorKind::Archive(format!(
@@ -104,9 +143,8 @@ pub fn read_npz_entries(bytes: &[u8]) -> Result<Vec<NpzEntry<'_>>, EpisodeErrorK
             )));
         }
         let key = name.strip_suffix(".npy").unwrap_or(&name).to_string();
-        entries.push((key, data));
+        Ok((key, data))
     }
-    Ok(entries)
 }
 
 /// Every array of an NPZ archive, parsed.
@@ -137,10 +175,7 @@ impl NpzWriter {
     pub fn new(compression: Compression) -> Self {
         Self {
             zip: ZipWriter::new(Cursor::new(Vec::new())),
-            method: match compression {
-                Compression::Stored => CompressionMethod::Stored,
-                Compression::Deflated => CompressionMethod::Deflated,
-            },
+            method: compression_method(compression),
         }
     }
 
@@ -166,8 +201,18 @@ impl NpzWriter {
     }
 }
 
+/// The zip method of a [`Compression`].
+#[must_use]
+pub fn compression_method(compression: Compression) -> CompressionMethod {
+    match compression {
+        Compression::Stored => CompressionMethod::Stored,
+        Compression::Deflated => CompressionMethod::Deflated,
+    }
+}
+
+/// An error of the zip crate as an archive error.
 // Passed by value: it is the `map_err` of the zip crate's results.
 #[allow(clippy::needless_pass_by_value)]
-fn zip_error(error: zip::result::ZipError) -> EpisodeErrorKind {
+pub(crate) fn zip_error(error: zip::result::ZipError) -> EpisodeErrorKind {
     EpisodeErrorKind::Archive(error.to_string())
 }

@@ -14,7 +14,7 @@ use std::path::Path;
 
 pub use archive::{NpzEntry, NpzWriter, read_npz_arrays, read_npz_entries};
 pub use decode::{QUATERNION_NORM_TOLERANCE, decode_episode};
-pub use encode::{episode_arrays, write_npz_bytes};
+pub use encode::{episode_arrays, write_npz_bytes, write_npz_bytes_reusing};
 
 use super::model::Episode;
 use super::npy::{NpyArray, write_npy};
@@ -64,6 +64,19 @@ pub fn write_npz_file(
     compression: Compression,
 ) -> Result<(), EpisodeError> {
     let bytes = write_npz_bytes(episode, compression)
+        .map_err(|kind| EpisodeError::new(path.display().to_string(), kind))?;
+    Ok(write_atomic(path, &bytes)?)
+}
+
+/// Write an episode read from `source` (its bytes) to `path` atomically, copying the entries
+/// it shares with it unchanged ([`write_npz_bytes_reusing`]).
+pub fn write_npz_file_reusing(
+    path: &Path,
+    episode: &Episode,
+    compression: Compression,
+    source: &[u8],
+) -> Result<(), EpisodeError> {
+    let bytes = write_npz_bytes_reusing(episode, compression, source)
         .map_err(|kind| EpisodeError::new(path.display().to_string(), kind))?;
     Ok(write_atomic(path, &bytes)?)
 }
