@@ -7,10 +7,8 @@
 # Usage: bench/comotion_vs_scipy.sh   (UMR_SHARED_DIR defaults to <workspace>/../shared)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-shared="${UMR_SHARED_DIR:-$(pwd)/../shared}"
-file="$shared/data/robosuite_lift/lift_s0_e00.npz"
-[ -f "$file" ] || { echo "missing $file (set UMR_SHARED_DIR)" >&2; exit 1; }
-python="$(scripts/python-env.sh)"
+. bench/shared.sh
+file="$(shared_file data/robosuite_lift/lift_s0_e00.npz)"
 "$python" -c "import numpy, scipy; print('numpy', numpy.__version__, 'scipy', scipy.__version__)"
 work=target/bench/segmentation
 mkdir -p "$work"

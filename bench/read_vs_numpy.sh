@@ -4,10 +4,8 @@
 # Usage: bench/read_vs_numpy.sh   (UMR_SHARED_DIR defaults to <workspace>/../shared)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-shared="${UMR_SHARED_DIR:-$(pwd)/../shared}"
-file="$shared/data/robosuite_lift/lift_s0_e00.npz"
-[ -f "$file" ] || { echo "missing $file (set UMR_SHARED_DIR)" >&2; exit 1; }
-python="$(scripts/python-env.sh)"
+. bench/shared.sh
+file="$(shared_file data/robosuite_lift/lift_s0_e00.npz)"
 mkdir -p target/bench
 stored="$(pwd)/target/bench/lift_s0_e00.stored.npz"
 cargo run --release --quiet --bin umr -- convert "$file" "$stored" --compression stored --force >/dev/null

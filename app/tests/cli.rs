@@ -520,6 +520,9 @@ fn augment_writes_episodes_and_des_json_and_protects_its_input() {
         assert_eq!(entry["seed"], 7 + i as u64);
         let objects = entry["objects"].as_array().unwrap();
         assert!(!objects.is_empty(), "{entry}");
+        // The lift scene's one object is the carried cube, and sampling perturbs it.
+        assert_eq!(objects[0]["role"], "carried", "{entry}");
+        assert_eq!(objects[0]["perturbed"], true, "{entry}");
         let m = &objects[0]["perturbation"];
         assert_eq!(m.as_array().unwrap().len(), 4);
         assert_eq!(m[3], serde_json::json!([0.0, 0.0, 0.0, 1.0]));

@@ -17,10 +17,15 @@ use umr_app::render::offscreen::ViewFrame;
 use umr_app::viewer::{ViewerApp, ViewerState};
 
 fn harness() -> Harness<'static, ViewerApp> {
+    harness_of(&umr_app::sample::sample_path().unwrap(), 800.0)
+}
+
+/// The viewer on the episode at `path`, in a window 1200 px wide and `height_px` high.
+fn harness_of(path: &std::path::Path, height_px: f32) -> Harness<'static, ViewerApp> {
     let mut state = ViewerState::default();
-    assert!(state.open_path(&umr_app::sample::sample_path().unwrap()));
+    assert!(state.open_path(path));
     Harness::builder()
-        .with_size([1200.0, 800.0])
+        .with_size([1200.0, height_px])
         .build_ui_state(
             |ui, app: &mut ViewerApp| app.show(ui, None),
             ViewerApp::new(state),
@@ -506,15 +511,8 @@ fn des_export_writes_the_analysed_episode_with_layers_computed_in_the_viewer() {
     let bare = umr_core::episode::Episode::new(parts).unwrap();
     umr_core::episode::write_npz_file(&source, &bare, umr_core::episode::Compression::Stored)
         .unwrap();
-    let mut state = ViewerState::default();
-    assert!(state.open_path(&source));
     // Tall enough that the side panel shows the Export button without scrolling.
-    let mut harness = Harness::builder()
-        .with_size([1200.0, 1200.0])
-        .build_ui_state(
-            |ui, app: &mut ViewerApp| app.show(ui, None),
-            ViewerApp::new(state),
-        );
+    let mut harness = harness_of(&source, 1200.0);
     harness.run();
     run_foreground_job(&mut harness);
     harness.get_by_label("Analyse scene").click();
@@ -573,14 +571,7 @@ fn des_panel_lists_each_object_with_its_role() {
     let source = tmp.path().join("stackon.npz");
     umr_core::episode::write_npz_file(&source, &labelled, umr_core::episode::Compression::Stored)
         .unwrap();
-    let mut state = ViewerState::default();
-    assert!(state.open_path(&source));
-    let mut harness = Harness::builder()
-        .with_size([1200.0, 800.0])
-        .build_ui_state(
-            |ui, app: &mut ViewerApp| app.show(ui, None),
-            ViewerApp::new(state),
-        );
+    let mut harness = harness_of(&source, 800.0);
     harness.run();
     harness.get_by_label("Analyse scene").click();
     harness.run();
