@@ -10,6 +10,11 @@
 //!   where it would pass lower than the clearance over the table or over an obstacle that the
 //!   source cleared (the raise is spread over ±5 frames so that it stays smooth).
 //!
+//! The checks reject an edit that puts an object off the table or onto another's footprint
+//! (first and last frame), makes one object reach more than [`DesConfig::penetration_m`] into
+//! another's box in any frame beyond what the source does (`Scene::source_penetration_m`),
+//! steps the end-effector farther than the limits, or takes it below the table.
+//!
 //! The identity perturbation gives `C_t = I` everywhere and returns the source exactly.
 //! Points move with what they belong to: an object's points by `P_j` while it has not been
 //! grasped, by `C_t` while held, by the last held `C` after the release; gripper points by
@@ -21,6 +26,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use super::classes::PointClass;
 use super::config::DesConfig;
 use super::footprint::Footprint;
+use super::objects::SceneObject;
 use super::scene::Scene;
 use super::stages::Stage;
 use crate::geometry::Pose;
@@ -300,15 +306,14 @@ pub fn edit(
         }
     }
     let penetrates = |t: usize| {
-        let source: Vec<Pose> = scene.objects.iter().map(|o| o.source_poses[t]).collect();
         let moved: Vec<Pose> = scene
             .objects
             .iter()
             .zip(&objects)
             .map(|(o, corrections)| corrections[t] * o.source_poses[t])
             .collect();
-        let depth = deepest_penetration_m(scene, &moved);
-        depth > config.penetration_m && depth > deepest_penetration_m(scene, &source) + 1e-4
+        let depth = deepest_penetration_m(&scene.objects, &moved);
+        depth > config.penetration_m && depth > scene.source_penetration_m[t] + 1e-4
     };
     if (0..frames).any(penetrates) {
         return Err(Rejection::Penetration);
@@ -338,8 +343,7 @@ pub fn edit(
 /// pose given (indexed by object id): for a point inside the box, the distance to the box's
 /// nearest face. Pairs whose world boxes do not meet are skipped.
 #[must_use]
-pub fn deepest_penetration_m(scene: &Scene, world_from_obj: &[Pose]) -> f64 {
-    let objects = &scene.objects;
+pub fn deepest_penetration_m(objects: &[SceneObject], world_from_obj: &[Pose]) -> f64 {
     let world_boxes: Vec<([f32; 3], [f32; 3])> = objects
         .iter()
         .map(|o| {

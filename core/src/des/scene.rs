@@ -16,6 +16,7 @@ use super::DesError;
 use super::attachment::attachment;
 use super::classes::{PointClass, classify};
 use super::config::DesConfig;
+use super::edit::deepest_penetration_m;
 use super::foreground::PointForeground;
 use super::object_model::gather;
 use super::objects::GripperPoints;
@@ -61,6 +62,9 @@ pub struct Scene {
     pub classes: Vec<PointClass>,
     /// Points of the gripper (in the end-effector frame of the reference frame).
     pub gripper_points: usize,
+    /// Per frame, how deep (m) one object reaches into another in the source
+    /// ([`super::edit::deepest_penetration_m`]): an edit is judged against it.
+    pub source_penetration_m: Vec<f64>,
 }
 
 impl Scene {
@@ -108,7 +112,14 @@ impl Scene {
         };
         gather(&inputs, &mut objects, config);
         let classes = classify(&inputs, &objects, config);
+        let source_penetration_m = (0..episode.frames())
+            .map(|t| {
+                let poses: Vec<_> = objects.iter().map(|o| o.source_poses[t]).collect();
+                deepest_penetration_m(&objects, &poses)
+            })
+            .collect();
         Ok(Self {
+            source_penetration_m,
             reference_frame,
             table,
             spacing_m,
