@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Build the browser version of UMR Studio as a static site in OUT_DIR (default: dist/):
-#   index.html, umr_web.js (wasm-bindgen's glue), umr_web_bg.wasm and the bundled sample.
+#   index.html, umr_web.js (wasm-bindgen's glue), umr_web_bg.wasm, umr_worker.js (the
+#   segmentation Web Worker, which loads the same module) and the bundled sample.
 # Serve it with any static file server, e.g. `python3 -m http.server -d dist`.
 # Usage: web/build.sh [--test-hooks] [OUT_DIR]
-#   --test-hooks  adds the hooks only the browser test uses (WebHandle.debug_panic); the
-#                 published site is built without it.
+#   --test-hooks  adds the hooks only the browser test uses (WebHandle.debug_panic,
+#                 debug_worker_script); the published site is built without them.
 # Installs what it needs when missing: the wasm32 target and wasm-bindgen-cli at the exact
 # version of wasm-bindgen in Cargo.lock. Runs wasm-opt (Debian's binaryen) when present.
 set -euo pipefail
@@ -60,8 +61,9 @@ fi
 wasm-bindgen --target web --no-typescript --out-dir "$stage" "$input"
 
 cp index.html "$stage/index.html"
+cp web/umr_worker.js "$stage/umr_worker.js"
 cp assets/sample_lift.npz "$stage/sample_lift.npz"
-for file in index.html umr_web.js umr_web_bg.wasm sample_lift.npz; do
+for file in index.html umr_web.js umr_worker.js umr_web_bg.wasm sample_lift.npz; do
     mv -f "$stage/$file" "$out/$file"
 done
 printf 'built %s: umr_web_bg.wasm %s bytes (%s)\n' "$out" "$(wc -c < "$out/umr_web_bg.wasm")" \

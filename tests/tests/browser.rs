@@ -1,8 +1,9 @@
 //! The browser build in a real headless Chromium: the site that `web/build.sh` made is served
 //! on 127.0.0.1 and driven through chromedriver. The page loads the bundled sample, the canvas
 //! shows the cloud, the step key advances the frame, a corrupted file shows the error panel and
-//! the open episode stays, the segmentation teacher runs in the page, and a Rust panic is
-//! reported on the page.
+//! the open episode stays, the segmentation teacher runs in the page's Web Worker (Cancel stops
+//! it; the page keeps responding meanwhile; its time is printed next to the native
+//! single-thread teacher's), and a Rust panic is reported on the page.
 //!
 //! Needs the site built with the test hooks (`web/build.sh --test-hooks`; `$UMR_WEB_DIST`, else
 //! `<workspace>/dist`) and `chromium` and `chromedriver` on `PATH` (or `$UMR_CHROMIUM`,
@@ -46,6 +47,7 @@ fn site_dir() -> PathBuf {
     for file in [
         "index.html",
         "umr_web.js",
+        "umr_worker.js",
         "umr_web_bg.wasm",
         "sample_lift.npz",
     ] {
@@ -182,6 +184,110 @@ fn view_rect(now: &Value) -> [f64; 4] {
     std::array::from_fn(|i| r[i].as_f64().unwrap_or(0.0))
 }
 
+/// What one timed segmentation in the page found.
+struct SegmentationRun {
+    /// `worker` or `page`.
+    runner: String,
+    seconds: f64,
+    /// From pressing the step key to the page reporting the next frame drawn (the test polls
+    /// every 100 ms).
+    step_ms: f64,
+    median_gap_ms: f64,
+    longest_gap_ms: f64,
+}
+
+/// Segment the open episode from the start, press the step key once it runs (the page must
+/// answer it before the segmentation ends: it moves to frame `expect_frame`), and wait for the
+/// foreground layers. Meanwhile a 20 ms timer on the page's thread records how long it waited
+/// between its ticks (what the thread was busy for).
+fn timed_segmentation(driver: &WebDriver, expect_frame: u64) -> SegmentationRun {
+    driver
+        .execute(
+            "window.umrGaps = { last: performance.now(), gaps: [] }; \
+             window.umrGaps.timer = setInterval(() => { const g = window.umrGaps; \
+               const now = performance.now(); g.gaps.push(now - g.last); g.last = now; }, 20); \
+             window.umr.handle.compute_foreground();",
+            &[],
+        )
+        .expect("compute the foreground");
+    let started = Instant::now();
+    let running = wait_for(
+        driver,
+        "the segmentation to start",
+        Duration::from_mins(1),
+        |s| {
+            s["segmentation_progress"]
+                .as_array()
+                .is_some_and(|p| p[0].as_u64().unwrap_or(0) > 0)
+        },
+    );
+    let pressed = Instant::now();
+    driver.press_key(ARROW_RIGHT).expect("Right");
+    let stepped = wait_for(
+        driver,
+        "the step during the segmentation",
+        Duration::from_secs(30),
+        |s| s["frame"] == expect_frame && s["rendered_frame"] == expect_frame,
+    );
+    let step_ms = pressed.elapsed().as_secs_f64() * 1e3;
+    assert!(
+        stepped["segmentation_progress"].is_array(),
+        "the segmentation ended before the step could show that the page responds: {stepped}"
+    );
+    let segmented = wait_for(
+        driver,
+        "the foreground layers",
+        Duration::from_mins(5),
+        |s| {
+            s["segmentation_progress"].is_null()
+                && s["layers"]
+                    .as_array()
+                    .is_some_and(|l| l.iter().any(|n| n == "foreground"))
+        },
+    );
+    let seconds = started.elapsed().as_secs_f64();
+    assert_eq!(segmented["frames"], 222, "{segmented}");
+    assert!(
+        segmented["error"]
+            .as_str()
+            .is_none_or(|e| !e.contains("segment")),
+        "{segmented}"
+    );
+    let gaps = driver
+        .execute(
+            "const g = window.umrGaps; clearInterval(g.timer); \
+             const s = g.gaps.slice().sort((a, b) => a - b); \
+             return [s.length ? s[s.length >> 1] : 0, s.length ? s[s.length - 1] : 0];",
+            &[],
+        )
+        .expect("frame gaps");
+    SegmentationRun {
+        runner: running["segmentation_runner"]
+            .as_str()
+            .unwrap_or_default()
+            .to_string(),
+        seconds,
+        step_ms,
+        median_gap_ms: gaps[0].as_f64().unwrap_or(f64::NAN),
+        longest_gap_ms: gaps[1].as_f64().unwrap_or(f64::NAN),
+    }
+}
+
+/// Seconds the teacher takes natively on one thread for the episode at `path` (what the page's
+/// single worker is measured against).
+fn native_single_thread_teacher_s(path: &Path) -> f64 {
+    let episode = std::sync::Arc::new(umr_core::episode::read_npz_file(path).expect("sample"));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("one-thread pool");
+    let config = umr_core::segmentation::TeacherConfig::default();
+    let started = Instant::now();
+    pool.install(|| umr_core::segmentation::segment(episode, &config, &mut |_, _| true))
+        .expect("native segmentation");
+    started.elapsed().as_secs_f64()
+}
+
 #[test]
 #[ignore = "needs the site built by web/build.sh --test-hooks and chromium + chromedriver on \
             PATH; scripts/check.sh runs it"]
@@ -273,35 +379,74 @@ fn browser_viewer_loads_the_sample_steps_frames_and_survives_bad_files() {
         "the view went blank after the error: {covered}"
     );
 
-    // The segmentation teacher runs in the page (a frame per UI frame, no threads) and adds
-    // the foreground layers to the open episode; the view keeps drawing meanwhile.
+    // The segmentation teacher runs in the page's Web Worker. Cancel stops it and leaves the
+    // episode as it was.
+    let running = |s: &Value| {
+        s["segmentation_progress"]
+            .as_array()
+            .is_some_and(|p| p[0].as_u64().unwrap_or(0) > 0)
+    };
     driver
         .execute("window.umr.handle.compute_foreground();", &[])
         .expect("compute the foreground");
-    wait_for(
+    let first = wait_for(
         &driver,
-        "the segmentation to start",
+        "the segmentation's first progress",
         Duration::from_mins(1),
-        |s| s["segmentation_progress"].is_array(),
+        running,
     );
-    let started = Instant::now();
-    let segmented = wait_for(
+    assert_eq!(first["segmentation_runner"], "worker", "{first}");
+    driver
+        .execute("window.umr.handle.cancel_foreground();", &[])
+        .expect("cancel");
+    let cancelled = wait_for(
         &driver,
-        "the foreground layers",
-        Duration::from_mins(5),
-        |s| {
-            s["layers"]
-                .as_array()
-                .is_some_and(|l| l.iter().any(|n| n == "foreground"))
-                && s["segmentation_progress"].is_null()
-        },
+        "the cancelled segmentation to stop",
+        Duration::from_secs(30),
+        |s| s["segmentation_progress"].is_null(),
     );
-    println!(
-        "browser: segmentation of the sample took {:.1} s in the page",
-        started.elapsed().as_secs_f64()
+    assert_eq!(
+        cancelled["layers"],
+        serde_json::json!(["labels"]),
+        "{cancelled}"
     );
-    assert_eq!(segmented["frame"], 1, "{segmented}");
-    assert_eq!(segmented["frames"], 222, "{segmented}");
+
+    // Run to the end in the worker, timed against the same teacher natively on one thread.
+    // Meanwhile the page keeps drawing: the step key moves to frame 2 while the worker runs.
+    let native_s = native_single_thread_teacher_s(&site.join("sample_lift.npz"));
+    let worker = timed_segmentation(&driver, 2);
+    assert_eq!(worker.runner, "worker");
+    // Where no worker can start (here: its script is missing), the teacher runs in the page in
+    // batches of frames between UI frames, and still finishes; the old way, measured side by
+    // side.
+    driver
+        .execute(
+            "window.umr.handle.debug_worker_script('./no_such_worker.js');",
+            &[],
+        )
+        .expect("point the worker at a missing script");
+    let page = timed_segmentation(&driver, 3);
+    assert_eq!(page.runner, "page");
+    driver
+        .execute(
+            "window.umr.handle.debug_worker_script('./umr_worker.js');",
+            &[],
+        )
+        .expect("restore the worker script");
+    for run in [&worker, &page] {
+        println!(
+            "browser: segmentation of the sample in the {}: {:.1} s, {:.1}x the native \
+             single-thread teacher ({native_s:.2} s); the step key answered in {:.0} ms; \
+             a 20 ms timer on the page's thread ticked every {:.0} ms (median), the longest \
+             wait {:.0} ms",
+            run.runner,
+            run.seconds,
+            run.seconds / native_s,
+            run.step_ms,
+            run.median_gap_ms,
+            run.longest_gap_ms
+        );
+    }
 
     // A Rust panic is reported on the page instead of a frozen canvas.
     driver

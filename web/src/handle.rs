@@ -27,6 +27,7 @@ struct Shared {
     #[cfg(feature = "test-hooks")]
     panic_requested: bool,
     segment_requested: bool,
+    cancel_requested: bool,
 }
 
 /// The running viewer, as JavaScript sees it.
@@ -105,14 +106,15 @@ impl WebHandle {
     }
 
     /// Start the motion-aware segmentation of the open episode (what "Compute foreground" does);
-    /// it runs a frame of the episode per UI frame, and `state_json` reports its progress.
+    /// it runs in the page's Web Worker, and `state_json` reports its progress
+    /// (`segmentation_progress`) and where it runs (`segmentation_runner`).
     pub fn compute_foreground(&self) {
-        if let Ok(mut shared) = self.shared.try_borrow_mut() {
-            shared.segment_requested = true;
-            if let Some(ctx) = &shared.ctx {
-                ctx.request_repaint();
-            }
-        }
+        self.request(|shared| shared.segment_requested = true);
+    }
+
+    /// Cancel a running segmentation (what its Cancel button does).
+    pub fn cancel_foreground(&self) {
+        self.request(|shared| shared.cancel_requested = true);
     }
 
     /// Make the viewer panic in its next frame: how the browser test checks that a panic is
@@ -120,17 +122,30 @@ impl WebHandle {
     /// feature.
     #[cfg(feature = "test-hooks")]
     pub fn debug_panic(&self) {
-        if let Ok(mut shared) = self.shared.try_borrow_mut() {
-            shared.panic_requested = true;
-            if let Some(ctx) = &shared.ctx {
-                ctx.request_repaint();
-            }
-        }
+        self.request(|shared| shared.panic_requested = true);
+    }
+
+    /// Load the segmentation worker of the next runs from `url` instead of `umr_worker.js`: how
+    /// the browser test makes the worker fail to start, to check that the teacher then runs in
+    /// the page. Only in a build with the `test-hooks` feature.
+    #[cfg(feature = "test-hooks")]
+    pub fn debug_worker_script(&self, url: &str) {
+        umr_app::viewer::segment_job::set_worker_script(url);
     }
 
     /// Stop the viewer and release the canvas.
     pub fn destroy(&self) {
         self.runner.destroy();
+    }
+
+    /// Leave a request for the next UI frame and wake it.
+    fn request(&self, set: impl FnOnce(&mut Shared)) {
+        if let Ok(mut shared) = self.shared.try_borrow_mut() {
+            set(&mut shared);
+            if let Some(ctx) = &shared.ctx {
+                ctx.request_repaint();
+            }
+        }
     }
 
     fn deliver(&self, name: &str, bytes: Result<Vec<u8>, ReadError>) {
@@ -150,7 +165,7 @@ struct WebApp {
 
 impl eframe::App for WebApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
-        let (incoming, segment_requested) = {
+        let (incoming, segment_requested, cancel_requested) = {
             let mut shared = self.shared.borrow_mut();
             #[cfg(feature = "test-hooks")]
             assert!(
@@ -158,7 +173,8 @@ impl eframe::App for WebApp {
                 "panic requested by the page (WebHandle.debug_panic)"
             );
             let segment = std::mem::take(&mut shared.segment_requested);
-            (shared.inbox.drain(), segment)
+            let cancel = std::mem::take(&mut shared.cancel_requested);
+            (shared.inbox.drain(), segment, cancel)
         };
         let inbox = self.viewer.inbox();
         for file in incoming {
@@ -166,6 +182,9 @@ impl eframe::App for WebApp {
         }
         if segment_requested {
             self.viewer.start_segmentation();
+        }
+        if cancel_requested {
+            self.viewer.cancel_segmentation();
         }
         let render_state = frame.wgpu_render_state().cloned();
         self.viewer.show(ui, render_state.as_ref());

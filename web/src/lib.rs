@@ -1,12 +1,15 @@
 //! `umr_web`: the browser entry of UMR Studio, built with wasm-bindgen. It stays thin: the page
 //! (`index.html`) creates a [`WebHandle`](handle::WebHandle), starts the `umr_app` viewer on its
 //! canvas, and hands it the bundled sample and the files the user picks or drops; the viewer's
-//! state comes back as JSON ([`status::PageStatus`]). [`episode_summary_json`] summarises an
-//! episode without starting the viewer. `web/build.sh` builds the static site.
+//! state comes back as JSON ([`status::PageStatus`]). The page's segmentation worker
+//! (`umr_worker.js`) loads the same module and calls [`worker::segment_episode_npz`].
+//! [`episode_summary_json`] summarises an episode without starting the viewer. `web/build.sh`
+//! builds the static site.
 
 #[cfg(target_arch = "wasm32")]
 pub mod handle;
 pub mod status;
+pub mod worker;
 
 use umr_core::EpisodeError;
 use umr_core::episode::{EpisodeSummary, read_npz_bytes};

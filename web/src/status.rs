@@ -32,6 +32,9 @@ pub struct PageStatus {
     pub layers: Vec<String>,
     /// A running segmentation: `[frames done, frames]`.
     pub segmentation_progress: Option<[usize; 2]>,
+    /// Where the running or last segmentation ran: `worker` (the page's Web Worker) or `page`
+    /// (the page's thread, where no worker could start).
+    pub segmentation_runner: Option<String>,
 }
 
 impl PageStatus {
@@ -53,6 +56,7 @@ impl PageStatus {
                 .collect()
         });
         self.segmentation_progress = app.segmentation_progress().map(|(d, t)| [d, t]);
+        self.segmentation_runner = app.segmentation_runner().map(str::to_string);
         let drawn = app.last_render().filter(|r| {
             r.episode_revision == state.episode_revision() && state.episode().is_some()
         });
@@ -98,6 +102,7 @@ mod tests {
         assert_eq!(status.ui_frames, 1);
         assert_eq!(status.layers, vec!["labels".to_string()]);
         assert_eq!(status.segmentation_progress, None);
+        assert_eq!(status.segmentation_runner, None);
         let json: serde_json::Value = serde_json::to_value(&status).unwrap();
         assert_eq!(json["frames"], 222);
         assert!(json["error"].is_string());

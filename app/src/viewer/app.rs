@@ -11,6 +11,7 @@ use super::des_panel::DesPanel;
 use super::foreground_panel::ForegroundPanel;
 use super::inbox::FileInbox;
 use super::plots_panel::PlotsPanel;
+use super::segment_job::Runner;
 use super::state::ViewerState;
 use super::timeline_panel::TimelinePanel;
 use super::top_bar::TopBar;
@@ -101,10 +102,21 @@ impl ViewerApp {
         self.view.last_render()
     }
 
-    /// Start the motion-aware segmentation of the open episode (off the UI thread natively, a
-    /// frame per UI frame in the browser); a running one is cancelled first.
+    /// Start the motion-aware segmentation of the open episode (off the UI thread: a native
+    /// thread, or the page's Web Worker); a running one is cancelled first.
     pub fn start_segmentation(&mut self) {
         self.foreground.start(&self.state);
+    }
+
+    /// Cancel a running segmentation (the foreground panel's Cancel).
+    pub fn cancel_segmentation(&mut self) {
+        self.foreground.cancel();
+    }
+
+    /// Where the running or last segmentation ran (`thread`, `worker`, `page`).
+    #[must_use]
+    pub fn segmentation_runner(&self) -> Option<&'static str> {
+        self.foreground.last_runner().map(Runner::name)
     }
 
     /// Whether a segmentation is running, and its progress (frames done, frames).

@@ -1,6 +1,6 @@
 //! The foreground panel: run the motion-aware segmentation teacher on the open episode
-//! ([`super::segment_job`], off the UI thread natively, a bounded batch of frames per UI frame
-//! in the browser) with progress and Cancel; a finished run adds its layers to the episode and
+//! ([`super::segment_job`], off the UI thread: a native thread, or the page's Web Worker) with
+//! progress and Cancel; a finished run adds its layers to the episode and
 //! colours by q. "foreground only" hides the rest of the cloud.
 
 use std::sync::Arc;
@@ -8,8 +8,11 @@ use std::sync::Arc;
 use umr_core::episode::layer_names::FOREGROUND;
 use umr_core::segmentation::TeacherConfig;
 
-use super::segment_job::{JobState, SegmentJob};
+use super::segment_job::{JobState, Runner, SegmentJob};
 use super::state::ViewerState;
+
+/// How often the progress of a teacher off the UI thread is redrawn.
+const PROGRESS_INTERVAL: std::time::Duration = std::time::Duration::from_millis(100);
 
 /// The foreground panel's state: the running job and what it last reported.
 #[derive(Default)]
@@ -17,6 +20,8 @@ pub struct ForegroundPanel {
     job: Option<SegmentJob>,
     progress: Option<(usize, usize)>,
     status: Option<String>,
+    /// Where the last job ran (the browser test checks the worker took it).
+    last_runner: Option<Runner>,
 }
 
 impl ForegroundPanel {
@@ -49,16 +54,39 @@ impl ForegroundPanel {
             .map(|_| self.progress.unwrap_or((0, state.frames())))
     }
 
+    /// Where the running or last job ran.
+    #[must_use]
+    pub fn last_runner(&self) -> Option<Runner> {
+        self.last_runner
+    }
+
+    /// Cancel the running job, as its Cancel button does.
+    pub fn cancel(&mut self) {
+        if let Some(job) = &mut self.job {
+            job.cancel();
+        }
+    }
+
     /// Check on the job; a finished one adds its layers to the open episode (when it is still
     /// the one it ran on) and colours by q.
     pub fn poll(&mut self, state: &mut ViewerState, ctx: &egui::Context) {
         let Some(job) = &mut self.job else {
             return;
         };
-        match job.poll() {
+        let polled = job.poll();
+        self.last_runner = Some(job.runner());
+        match polled {
             JobState::Running(done, total) => {
                 self.progress = Some((done, total));
-                ctx.request_repaint();
+                // A thread or a worker needs no UI frames to make progress: a few a second
+                // keep the progress bar current and leave the cores to the teacher. In the
+                // page the teacher advances only between UI frames.
+                match job.runner() {
+                    Runner::Thread | Runner::Worker => {
+                        ctx.request_repaint_after(PROGRESS_INTERVAL);
+                    }
+                    Runner::Page => ctx.request_repaint(),
+                }
             }
             JobState::Finished(segmentation) => {
                 let same_episode = job.episode_revision == state.episode_revision();
@@ -100,10 +128,8 @@ impl ForegroundPanel {
                         .desired_width(150.0)
                         .text(format!("segmenting {done}/{total}")),
                 );
-                if ui.button("Cancel").clicked()
-                    && let Some(job) = &mut self.job
-                {
-                    job.cancel();
+                if ui.button("Cancel").clicked() {
+                    self.cancel();
                 }
             });
         } else if ui

@@ -1,12 +1,12 @@
 //! The teacher's settings, with the reason for every default. Distances are metres, angles
 //! radians; none of them is fitted to a particular dataset.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::ConfigError;
 
 /// How g aggregates the weighted gaps of the offsets of one point (eq. 7).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Aggregation {
     /// The mean of the `n` largest `w·gap` (the official code: n = 3). A point needs only a few
     /// offsets of clear co-motion, so a grasp or release inside the window does not cancel it.
@@ -16,7 +16,7 @@ pub enum Aggregation {
 }
 
 /// Settings of the motion-aware segmentation teacher.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TeacherConfig {
     /// Temporal offsets k (both signs are used); offsets leaving the episode are dropped.
     pub offsets: Vec<i64>,

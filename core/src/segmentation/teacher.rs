@@ -72,6 +72,56 @@ impl Segmentation {
         .collect()
     }
 
+    /// The segmentation held in `arrays` as [`Self::layers`] writes them (e.g. read back from
+    /// the NPZ a browser worker returns): each layer float32 (`frames`, `points_per_frame`),
+    /// extra arrays ignored.
+    ///
+    /// # Errors
+    /// [`EpisodeErrorKind::MissingKey`] for a missing layer, [`EpisodeErrorKind::BadArray`] for
+    /// one of another dtype or shape.
+    pub fn from_layers(
+        frames: usize,
+        points_per_frame: usize,
+        arrays: Vec<(String, NpyArray)>,
+    ) -> Result<Self, EpisodeErrorKind> {
+        let mut arrays = arrays;
+        let mut take = |name: &'static str| -> Result<Vec<f32>, EpisodeErrorKind> {
+            let index = arrays
+                .iter()
+                .position(|(key, _)| key == name)
+                .ok_or(EpisodeErrorKind::MissingKey(name))?;
+            let (key, array) = arrays.swap_remove(index);
+            if array.shape != [frames, points_per_frame] {
+                return Err(EpisodeErrorKind::BadArray {
+                    key,
+                    message: format!(
+                        "shape {:?}, expected [{frames}, {points_per_frame}]",
+                        array.shape
+                    ),
+                });
+            }
+            match array.data {
+                ArrayData::F32(values) => Ok(values),
+                other => Err(EpisodeErrorKind::BadArray {
+                    key,
+                    message: format!("dtype {}, expected float32 (<f4)", other.descr()),
+                }),
+            }
+        };
+        Ok(Self {
+            frames,
+            points_per_frame,
+            foreground: take(FOREGROUND)?,
+            cues: Cues {
+                mov: take(CUE_MOV)?,
+                app: take(CUE_APP)?,
+                con: take(CUE_CON)?,
+                sweep: take(CUE_SWEEP)?,
+            },
+            g: take(COMOTION_G)?,
+        })
+    }
+
     /// Add (or replace) the layers in `episode`.
     pub fn apply_to(&self, episode: &mut Episode) -> Result<(), SegmentationError> {
         for layer in self.layers() {
@@ -204,4 +254,65 @@ pub fn segment(
     let (done, total) = run.progress();
     progress(done, total);
     Ok(run.finish())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Cues, Segmentation};
+    use crate::EpisodeErrorKind;
+    use crate::episode::npy::{ArrayData, NpyArray};
+
+    fn segmentation() -> Segmentation {
+        let values = |offset: f32| (0..6).map(|k| offset + k as f32).collect::<Vec<f32>>();
+        Segmentation {
+            frames: 2,
+            points_per_frame: 3,
+            g: values(0.0),
+            cues: Cues {
+                mov: values(10.0),
+                app: values(20.0),
+                con: values(30.0),
+                sweep: values(40.0),
+            },
+            foreground: values(50.0),
+        }
+    }
+
+    fn arrays(segmentation: &Segmentation) -> Vec<(String, NpyArray)> {
+        segmentation
+            .layers()
+            .into_iter()
+            .map(|layer| (layer.name, layer.array))
+            .collect()
+    }
+
+    #[test]
+    fn from_layers_reads_back_what_layers_writes_and_names_what_is_wrong() {
+        let original = segmentation();
+        let mut extra = arrays(&original);
+        extra.reverse();
+        extra.push(("unrelated".into(), NpyArray::vector(ArrayData::U8(vec![1]))));
+        assert_eq!(Segmentation::from_layers(2, 3, extra).unwrap(), original);
+
+        let missing: Vec<_> = arrays(&original)
+            .into_iter()
+            .filter(|(name, _)| name != "cue_sweep")
+            .collect();
+        let error = Segmentation::from_layers(2, 3, missing).unwrap_err();
+        assert!(
+            matches!(error, EpisodeErrorKind::MissingKey("cue_sweep")),
+            "{error}"
+        );
+
+        let error = Segmentation::from_layers(3, 2, arrays(&original)).unwrap_err();
+        assert!(error.to_string().contains("expected [3, 2]"), "{error}");
+
+        let mut wrong_type = arrays(&original);
+        wrong_type[0].1.data = ArrayData::F64(vec![0.0; 6]);
+        let error = Segmentation::from_layers(2, 3, wrong_type).unwrap_err();
+        assert!(
+            error.to_string().contains("foreground") && error.to_string().contains("float32"),
+            "{error}"
+        );
+    }
 }

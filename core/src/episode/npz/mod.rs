@@ -18,7 +18,7 @@ pub use encode::{episode_arrays, write_npz_bytes, write_npz_bytes_reusing};
 
 use super::model::Episode;
 use super::npy::{NpyArray, write_npy};
-use crate::error::EpisodeError;
+use crate::error::{EpisodeError, EpisodeErrorKind};
 use crate::fs::{read_bytes, write_atomic};
 
 /// Zip compression of the written entries.
@@ -87,23 +87,28 @@ pub fn read_npz_arrays_file(path: &Path) -> Result<Vec<(String, NpyArray)>, Epis
     read_npz_arrays(&bytes).map_err(|kind| EpisodeError::new(path.display().to_string(), kind))
 }
 
+/// `arrays` as NPZ bytes, in the order given.
+pub fn write_npz_arrays_bytes(
+    arrays: &[(String, NpyArray)],
+    compression: Compression,
+) -> Result<Vec<u8>, EpisodeErrorKind> {
+    let mut npz = NpzWriter::new(compression);
+    let mut buffer = Vec::new();
+    for (key, array) in arrays {
+        buffer.clear();
+        write_npy(array, &mut buffer);
+        npz.put(key, &buffer)?;
+    }
+    npz.finish()
+}
+
 /// Write `arrays` as an NPZ file at `path`, atomically, in the order given.
 pub fn write_npz_arrays_file(
     path: &Path,
     arrays: &[(String, NpyArray)],
     compression: Compression,
 ) -> Result<(), EpisodeError> {
-    let name = path.display().to_string();
-    let mut npz = NpzWriter::new(compression);
-    let mut buffer = Vec::new();
-    for (key, array) in arrays {
-        buffer.clear();
-        write_npy(array, &mut buffer);
-        npz.put(key, &buffer)
-            .map_err(|kind| EpisodeError::new(&name, kind))?;
-    }
-    let bytes = npz
-        .finish()
-        .map_err(|kind| EpisodeError::new(&name, kind))?;
+    let bytes = write_npz_arrays_bytes(arrays, compression)
+        .map_err(|kind| EpisodeError::new(path.display().to_string(), kind))?;
     Ok(write_atomic(path, &bytes)?)
 }
