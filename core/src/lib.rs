@@ -25,6 +25,7 @@ pub mod episode;
 pub mod error;
 pub mod fs;
 pub mod geometry;
+pub mod policy;
 pub mod rng;
 pub mod segmentation;
 
