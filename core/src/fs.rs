@@ -23,7 +23,8 @@ pub struct FileError {
 }
 
 impl FileError {
-    fn at(path: &Path, action: &'static str) -> impl FnOnce(std::io::Error) -> Self {
+    /// A mapper from an I/O error at `path` while doing `action` to a [`FileError`].
+    pub fn at(path: &Path, action: &'static str) -> impl FnOnce(std::io::Error) -> Self {
         let file = path.display().to_string();
         move |source| Self {
             file,

@@ -66,7 +66,7 @@ pub fn phi_inverse(world_from_ee_t: &Pose, world: &Action10) -> Action10 {
 }
 
 /// Per-dimension mean and standard deviation of one stream's actions.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Normalization {
     /// Mean of each dimension.
     pub mean: Action10,

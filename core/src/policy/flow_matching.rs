@@ -1,7 +1,7 @@
 //! Flow matching as the paper writes it (eq. 10), noise at τ = 0 and data at τ = 1:
 //!
 //! ```text
-//!   x_τ = (1 − τ) z + τ a,     u = dx_τ/dτ = a − z,     τ = 1 − s,  s ~ Beta(1.5, 1)
+//!   `x_τ` = (1 − τ) z + τ a,     u = dx_τ/dτ = a − z,     τ = 1 − s,  s ~ Beta(1.5, 1)
 //! ```
 //!
 //! The official code draws s ~ Beta(1.5, 1) with noise at s = 1, which favours noisy states; in

@@ -16,9 +16,17 @@
 //! - [`attention`]: multi-head attention for candle (which has no such layer).
 
 pub mod attention;
+pub mod batch;
+pub mod checkpoint;
 pub mod chunk_targets;
+pub mod config;
 pub mod coupling;
 pub mod flow_matching;
+pub mod infer;
+pub mod model;
+pub mod observation;
 pub mod params;
 pub mod sampling;
 pub mod schedule;
+pub mod train;
+pub mod transformer;

@@ -108,6 +108,40 @@ impl Params {
             .collect()
     }
 
+    /// Replace every tensor by the one of the same name in `tensors` (a checkpoint's); every
+    /// name must be there with the same shape, and no other name.
+    ///
+    /// # Errors
+    /// What does not match, naming the tensor.
+    pub fn load(&mut self, tensors: &HashMap<String, Tensor>) -> std::result::Result<(), String> {
+        for (name, var) in &self.vars {
+            let tensor = tensors
+                .get(name)
+                .ok_or_else(|| format!("tensor `{name}` is missing"))?;
+            if tensor.dims() != var.as_tensor().dims() {
+                return Err(format!(
+                    "tensor `{name}` has shape {:?}, the configuration needs {:?}",
+                    tensor.dims(),
+                    var.as_tensor().dims()
+                ));
+            }
+            tensor
+                .to_dtype(DType::F32)
+                .and_then(|t| var.set(&t))
+                .map_err(|e| format!("tensor `{name}`: {e}"))?;
+        }
+        if let Some(extra) = tensors
+            .keys()
+            .filter(|k| !self.vars.iter().any(|(n, _)| n == *k))
+            .min()
+        {
+            return Err(format!(
+                "tensor `{extra}` is not part of this configuration"
+            ));
+        }
+        Ok(())
+    }
+
     /// Number of scalar parameters.
     #[must_use]
     pub fn count(&self) -> usize {
