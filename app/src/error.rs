@@ -4,6 +4,10 @@
 
 use umr_core::des::{DesError, ExportError};
 use umr_core::error::InFile;
+use umr_core::fs::FileError;
+use umr_core::policy::CandleError;
+use umr_core::policy::checkpoint::CheckpointError;
+use umr_core::policy::dataset::DatasetError;
 use umr_core::segmentation::SegmentationError;
 use umr_core::{EpisodeError, GeometryError};
 
@@ -42,6 +46,18 @@ pub enum AppError {
     /// Headless rendering failed.
     #[error(transparent)]
     Render(#[from] crate::render::offscreen::RenderError),
+    /// A policy checkpoint could not be written or read.
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    /// An episode gave no training samples.
+    #[error(transparent)]
+    Dataset(#[from] InFile<DatasetError>),
+    /// The network failed (a shape or a non-finite loss).
+    #[error("policy: {0}")]
+    Policy(#[from] CandleError),
+    /// A file other than an episode could not be read or written.
+    #[error(transparent)]
+    File(#[from] FileError),
     /// JSON serialisation failed.
     #[error("cannot serialise JSON: {0}")]
     Json(#[from] serde_json::Error),

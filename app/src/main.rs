@@ -58,6 +58,16 @@ fn run(cli: Cli) -> Result<String> {
             )?
         }
         Some(Command::Convert(args)) => commands::convert(&args.try_into()?)?,
+        Some(Command::Train(args)) => {
+            let stop = umr_app::cli::stop_on_ctrl_c();
+            let progress = Progress::new("training", "steps");
+            commands::train::run(
+                &args.try_into()?,
+                &mut |done, total| progress.update(done, total),
+                &stop,
+            )?
+        }
+        Some(Command::Infer(args)) => commands::infer::run(&args.into())?,
     })
 }
 

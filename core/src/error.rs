@@ -225,7 +225,7 @@ impl From<FileError> for EpisodeError {
             error.file,
             EpisodeErrorKind::Io {
                 action: error.action,
-                error: error.source,
+                error: error.error,
             },
         )
     }

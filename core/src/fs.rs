@@ -12,24 +12,26 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A file operation that failed, naming the file and what was being done.
 #[derive(Debug, thiserror::Error)]
-#[error("{file}: {action}: {source}")]
+// The operating-system error is part of the message, not a `#[source]`: a chain printer
+// (anyhow's `{:#}`) would print it twice.
+#[error("{file}: {action}: {error}")]
 pub struct FileError {
     /// The file.
     pub file: String,
     /// What was being done (`cannot read the file`, `cannot rename ...`).
     pub action: &'static str,
     /// The operating-system error.
-    pub source: std::io::Error,
+    pub error: std::io::Error,
 }
 
 impl FileError {
     /// A mapper from an I/O error at `path` while doing `action` to a [`FileError`].
     pub fn at(path: &Path, action: &'static str) -> impl FnOnce(std::io::Error) -> Self {
         let file = path.display().to_string();
-        move |source| Self {
+        move |error| Self {
             file,
             action,
-            source,
+            error,
         }
     }
 }

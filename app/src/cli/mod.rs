@@ -8,6 +8,7 @@
 
 mod augment_args;
 mod convert_args;
+mod policy_args;
 mod render_args;
 mod segment_args;
 mod values;
@@ -22,6 +23,7 @@ use umr_core::geometry::horizon::DEFAULT_HORIZON;
 
 pub use augment_args::AugmentArgs;
 pub use convert_args::ConvertArgs;
+pub use policy_args::{InferArgs, PolicySize, TrainArgs};
 pub use render_args::{RenderArgs, parse_ghosts, parse_size};
 pub use segment_args::SegmentArgs;
 pub use values::{CameraArg, ColorArg, CompressionArg, ViewArg};
@@ -55,6 +57,10 @@ pub enum Command {
     Augment(AugmentArgs),
     /// Validate and rewrite an episode (atomic; never over the input).
     Convert(ConvertArgs),
+    /// Train the policy (coupled flow matching over World and Ego) on demonstrations.
+    Train(TrainArgs),
+    /// Predict both action chunks at one frame with a trained policy.
+    Infer(InferArgs),
 }
 
 /// Arguments of `umr view`.

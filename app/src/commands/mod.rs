@@ -5,10 +5,13 @@
 pub mod augment;
 pub mod convert;
 pub mod flow;
+pub mod infer;
 pub mod info;
 pub mod output_guard;
 pub mod render;
 pub mod segment;
+pub mod train;
+pub mod training_plot;
 
 pub use convert::{ConvertOptions, convert};
 pub use flow::{FlowReport, flow_report};

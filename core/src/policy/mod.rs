@@ -15,12 +15,16 @@
 //! - [`params`]: the trainable tensors, drawn from a seed.
 //! - [`attention`]: multi-head attention for candle (which has no such layer).
 
+/// candle's error, which the network's functions return.
+pub use candle_core::Error as CandleError;
+
 pub mod attention;
 pub mod batch;
 pub mod checkpoint;
 pub mod chunk_targets;
 pub mod config;
 pub mod coupling;
+pub mod dataset;
 pub mod flow_matching;
 pub mod infer;
 pub mod model;

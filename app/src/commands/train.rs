@@ -1,0 +1,307 @@
+//! `umr train DATA... --out DIR [--steps S] [--seed S] [--batch B] [--stride K] [--size tiny]`:
+//! train the policy ([`umr_core::policy`]) on demonstrations (files, or directories of them),
+//! with the foreground from each file's `foreground` layer or else the segmentation teacher.
+//! Writes `DIR/loss.csv` (every step's loss per term), `DIR/loss.png`, and the checkpoint
+//! `DIR/model.safetensors` + `DIR/config.json` every tenth of the run and at the end, each file
+//! atomically: Ctrl-C stops after the current step and leaves a complete checkpoint.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use umr_core::episode::layer_names::FOREGROUND;
+use umr_core::episode::read_npz_file;
+use umr_core::error::InFile;
+use umr_core::fs::write_atomic;
+use umr_core::policy::checkpoint::{CONFIG_FILE, CheckpointMeta, WEIGHTS_FILE, save};
+use umr_core::policy::config::PolicyConfig;
+use umr_core::policy::dataset::episode_samples;
+use umr_core::policy::train::{Losses, Trainer, TrainingConfig, TrainingSample, stream_statistics};
+use umr_core::rng::SplitMix64;
+use umr_core::segmentation::{TeacherConfig, segment};
+
+use super::output_guard::check_outputs;
+use super::training_plot::loss_png;
+use crate::AppError;
+
+/// What `train` does.
+#[derive(Debug, Clone)]
+pub struct TrainOptions {
+    /// Episode files and directories of them.
+    pub inputs: Vec<PathBuf>,
+    /// The checkpoint directory.
+    pub out: PathBuf,
+    /// Optimiser steps.
+    pub steps: usize,
+    /// Seed of the weights, the batches and the noise.
+    pub seed: u64,
+    /// Samples per step.
+    pub batch: usize,
+    /// Every how many frames a sample is taken.
+    pub stride: usize,
+    /// The network's sizes.
+    pub policy: PolicyConfig,
+    /// Replace an existing checkpoint.
+    pub force: bool,
+    /// The command line, recorded in `config.json`.
+    pub command: String,
+}
+
+/// The episode files among `inputs`: files as given, directories' `*.npz` (not `*.truth.npz`)
+/// in name order.
+///
+/// # Errors
+/// A directory that cannot be listed, or no episode at all.
+pub fn episode_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, AppError> {
+    let mut files = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            let listing = std::fs::read_dir(input).map_err(|e| {
+                AppError::InvalidArgument(format!(
+                    "{}: cannot list the directory: {e}",
+                    input.display()
+                ))
+            })?;
+            let mut found: Vec<PathBuf> = listing
+                .filter_map(Result::ok)
+                .map(|entry| entry.path())
+                .filter(|p| {
+                    p.extension().is_some_and(|e| e == "npz")
+                        && !p.to_string_lossy().ends_with(".truth.npz")
+                })
+                .collect();
+            found.sort();
+            files.extend(found);
+        } else {
+            files.push(input.clone());
+        }
+    }
+    if files.is_empty() {
+        return Err(AppError::InvalidArgument(
+            "no episode files to train on".into(),
+        ));
+    }
+    Ok(files)
+}
+
+/// The training samples of every file, the foreground from its layer or the teacher.
+fn load_samples(
+    files: &[PathBuf],
+    options: &TrainOptions,
+) -> Result<Vec<TrainingSample>, AppError> {
+    let mut samples = Vec::new();
+    for (k, file) in files.iter().enumerate() {
+        let episode = read_npz_file(file)?;
+        let foreground: Vec<f32> = match episode
+            .layer(FOREGROUND)
+            .and_then(|l| l.array.data.to_f64_vec())
+        {
+            #[allow(clippy::cast_possible_truncation)]
+            Some(values) => values.into_iter().map(|v| v as f32).collect(),
+            None => {
+                segment(
+                    Arc::new(episode.clone()),
+                    &TeacherConfig::default(),
+                    &mut |_, _| true,
+                )
+                .map_err(|e| InFile::new(file.display(), e))?
+                .foreground
+            }
+        };
+        samples.extend(
+            episode_samples(
+                &episode,
+                &foreground,
+                &options.policy,
+                options.stride,
+                options.seed ^ (k as u64) << 32,
+            )
+            .map_err(|e| InFile::new(file.display(), e))?,
+        );
+    }
+    Ok(samples)
+}
+
+fn losses_csv(rows: &[(usize, f64, Losses)]) -> String {
+    let mut csv = String::from("step,learning_rate,total,ego,world,prior_seg\n");
+    for (step, rate, l) in rows {
+        let _ = writeln!(
+            csv,
+            "{step},{rate:e},{},{},{},{}",
+            l.total, l.ego, l.world, l.prior_seg
+        );
+    }
+    csv
+}
+
+fn write_outputs(
+    out: &Path,
+    trainer: &Trainer,
+    meta: &CheckpointMeta,
+    rows: &[(usize, f64, Losses)],
+) -> Result<(), AppError> {
+    save(out, &trainer.params, meta)?;
+    write_atomic(&out.join("loss.csv"), losses_csv(rows).as_bytes())?;
+    let totals: Vec<f32> = rows.iter().map(|r| r.2.total).collect();
+    write_atomic(&out.join("loss.png"), &loss_png(&totals))?;
+    Ok(())
+}
+
+/// Train; `progress(done, total)` after every step; `stop` ends the run after the current step
+/// (with a checkpoint).
+///
+/// # Errors
+/// [`AppError`] naming the file or the step.
+#[allow(clippy::cast_precision_loss)]
+pub fn run(
+    options: &TrainOptions,
+    progress: &mut dyn FnMut(usize, usize),
+    stop: &AtomicBool,
+) -> Result<String, AppError> {
+    options
+        .policy
+        .validate()
+        .map_err(|e| AppError::InvalidArgument(e.to_string()))?;
+    let files = episode_files(&options.inputs)?;
+    let outputs = [CONFIG_FILE, WEIGHTS_FILE, "loss.csv", "loss.png"].map(|f| options.out.join(f));
+    check_outputs(&files, &outputs, options.force)?;
+    let started = Instant::now();
+    let samples = load_samples(&files, options)?;
+    let stats = stream_statistics(&samples)
+        .ok_or_else(|| AppError::InvalidArgument("the episodes give no training chunk".into()))?;
+    let training = TrainingConfig::for_steps(options.steps);
+    let mut trainer = Trainer::new(&options.policy, training, stats, options.seed)?;
+    let meta = |steps: usize| CheckpointMeta {
+        policy: options.policy.clone(),
+        world: stats[0],
+        ego: stats[1],
+        training: serde_json::json!({
+            "command": options.command,
+            "steps": steps,
+            "seed": options.seed,
+            "batch": options.batch,
+            "stride": options.stride,
+            "episodes": files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
+            "samples": samples.len(),
+        }),
+    };
+    let loading_s = started.elapsed().as_secs_f64();
+    let mut rng = SplitMix64::new(options.seed ^ 0xba7c);
+    let mut rows = Vec::with_capacity(options.steps);
+    let checkpoint_every = (options.steps / 10).max(1);
+    let training_started = Instant::now();
+    for step in 0..options.steps {
+        let batch: Vec<TrainingSample> = (0..options.batch)
+            .filter_map(|_| rng.index(samples.len()).map(|i| samples[i].clone()))
+            .collect();
+        let losses = trainer.step(&batch)?;
+        rows.push((step, training.schedule.rate(step), losses));
+        progress(step + 1, options.steps);
+        let stopping = stop.load(Ordering::Relaxed);
+        if (step + 1) % checkpoint_every == 0 || step + 1 == options.steps || stopping {
+            write_outputs(&options.out, &trainer, &meta(step + 1), &rows)?;
+        }
+        if stopping {
+            break;
+        }
+    }
+    let training_s = training_started.elapsed().as_secs_f64();
+    let last = rows.last().map(|r| r.2);
+    let taken = rows.len();
+    Ok(serde_json::to_string_pretty(&serde_json::json!({
+        "out": options.out.display().to_string(),
+        "episodes": files.len(),
+        "samples": samples.len(),
+        "parameters": trainer.params.count(),
+        "steps": taken,
+        "stopped_early": taken < options.steps,
+        "loading_s": loading_s,
+        "training_s": training_s,
+        "samples_per_s": (taken * options.batch) as f64 / training_s.max(1e-9),
+        "last_loss": last.map(|l| serde_json::json!({
+            "total": l.total, "ego": l.ego, "world": l.world, "prior_seg": l.prior_seg,
+        })),
+    }))?)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::AtomicBool;
+
+    use super::{TrainOptions, run};
+    use crate::commands::infer::{self, InferOptions};
+    use umr_core::policy::config::PolicyConfig;
+
+    #[test]
+    fn trains_a_tiny_policy_writes_a_checkpoint_that_infer_loads_and_refuses_to_overwrite_it() {
+        let sample =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/sample_lift.npz");
+        let dir = tempfile::tempdir().unwrap();
+        let options = TrainOptions {
+            inputs: vec![sample.clone()],
+            out: dir.path().join("model"),
+            steps: 30,
+            seed: 1,
+            batch: 2,
+            stride: 16,
+            policy: PolicyConfig::tiny(),
+            force: false,
+            command: "umr train (test)".into(),
+        };
+        let mut reports = 0;
+        let summary = run(&options, &mut |_, _| reports += 1, &AtomicBool::new(false)).unwrap();
+        assert_eq!(reports, 30);
+        let summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
+        assert_eq!(summary["steps"], 30);
+        assert_eq!(summary["samples"], 14);
+        let csv = std::fs::read_to_string(options.out.join("loss.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 31);
+        assert!(csv.starts_with("step,learning_rate,total,ego,world,prior_seg\n"));
+        let png = std::fs::read(options.out.join("loss.png")).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+        let config: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(options.out.join("config.json")).unwrap())
+                .unwrap();
+        assert_eq!(config["training"]["steps"], 30);
+        assert_eq!(config["policy"]["horizon"], 8);
+
+        let predicted = infer::run(&InferOptions {
+            model: options.out.clone(),
+            input: sample.clone(),
+            frame: 40,
+            seed: 0,
+            json: true,
+        })
+        .unwrap();
+        let predicted: serde_json::Value = serde_json::from_str(&predicted).unwrap();
+        assert_eq!(predicted["ego_actions"].as_array().unwrap().len(), 8);
+        assert_eq!(predicted["world_actions"][0].as_array().unwrap().len(), 10);
+        assert_eq!(predicted["bridge_residuals"].as_array().unwrap().len(), 10);
+        assert_eq!(
+            predicted["foreground"]["probability"]
+                .as_array()
+                .unwrap()
+                .len(),
+            128
+        );
+
+        // A second run into the same directory needs --force; a stop request ends it after
+        // one step with a complete checkpoint.
+        let error = run(&options, &mut |_, _| {}, &AtomicBool::new(false)).unwrap_err();
+        assert!(error.to_string().contains("--force"), "{error}");
+        let forced = TrainOptions {
+            force: true,
+            ..options.clone()
+        };
+        let summary = run(&forced, &mut |_, _| {}, &AtomicBool::new(true)).unwrap();
+        let summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
+        assert_eq!(summary["steps"], 1);
+        assert_eq!(summary["stopped_early"], true);
+        let config: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(options.out.join("config.json")).unwrap())
+                .unwrap();
+        assert_eq!(config["training"]["steps"], 1);
+    }
+}
