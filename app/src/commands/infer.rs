@@ -55,7 +55,9 @@ pub fn run(options: &InferOptions) -> Result<String, AppError> {
     let observation =
         Observation::from_episode(&episode, options.frame, policy.config(), options.seed);
     let indices = observation.cloud_indices.clone();
+    let observed_s = started.elapsed().as_secs_f64();
     let inference = Inference::new(&policy, meta.stats(), observation, options.seed)?;
+    let encoded_s = started.elapsed().as_secs_f64();
     let prediction = inference.finish()?;
     let latency_s = started.elapsed().as_secs_f64();
     let json = serde_json::json!({
@@ -70,6 +72,11 @@ pub fn run(options: &InferOptions) -> Result<String, AppError> {
         "bridge_residuals": prediction.bridge_residuals.iter().map(distance_json).collect::<Vec<_>>(),
         "consistency": distance_json(&prediction.consistency),
         "latency_ms": latency_s * 1e3,
+        "stages_ms": {
+            "observation": observed_s * 1e3,
+            "prior_seg_and_encoders": (encoded_s - observed_s) * 1e3,
+            "euler_steps": (latency_s - encoded_s) * 1e3,
+        },
     });
     if options.json {
         return Ok(serde_json::to_string_pretty(&json)?);

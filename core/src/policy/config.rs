@@ -47,10 +47,10 @@ impl Default for PolicyConfig {
             fine_neighbours: 16,
             coarse_tokens: 16,
             coarse_neighbours: 32,
-            width: 128,
+            width: 96,
             heads: 4,
             adapter_layers: 1,
-            expert_layers: 3,
+            expert_layers: 2,
             vocabulary: 256,
             point_width: 64,
         }
