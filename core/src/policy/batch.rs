@@ -20,10 +20,10 @@ use super::model::{
     tensor,
 };
 use super::observation::{
-    TokenGroups, farthest_point_sampling, points_in_ego, token_groups, virtual_gripper_in_ee,
+    TokenGroups, farthest_point_sampling, token_groups, virtual_gripper_in_ee,
 };
 use crate::episode::Episode;
-use crate::geometry::point_frames::transform_point;
+use crate::geometry::point_frames::{points_in_ee, transform_point};
 use crate::geometry::rot6d;
 use crate::geometry::se3::Pose;
 
@@ -208,7 +208,7 @@ pub fn observation_tensors(
             (config.coarse_tokens, config.coarse_neighbours),
             seed ^ b as u64,
         );
-        let ego = points_in_ego(&observation.world_from_ee, &observation.points_world);
+        let ego = points_in_ee(&observation.world_from_ee, &observation.points_world);
         let flag = |i: usize| gripper_flag(observation, i);
         for (s, coordinates) in [&observation.points_world, &ego].into_iter().enumerate() {
             let [ff, fc, fm, cf, cc, cm] = &mut parts[s];

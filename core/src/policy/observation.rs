@@ -10,8 +10,6 @@
 //!
 //! Coordinates exist in both frames: World (W) and Ego (`E_t`, `p^E = C_t⁻¹ p^W`).
 
-use crate::geometry::point_frames::transform_point;
-use crate::geometry::se3::Pose;
 use crate::rng::SplitMix64;
 
 /// Farthest-point sampling: `count` indices into `points` (all of them when there are fewer),
@@ -154,16 +152,6 @@ pub fn token_groups(
         fine_centres,
         coarse_centres,
     }
-}
-
-/// `points_in_world` expressed in `E_t`.
-#[must_use]
-pub fn points_in_ego(world_from_ee_t: &Pose, points_in_world: &[[f32; 3]]) -> Vec<[f32; 3]> {
-    let ee_from_world = world_from_ee_t.inverse();
-    points_in_world
-        .iter()
-        .map(|p| transform_point(&ee_from_world, *p))
-        .collect()
 }
 
 #[cfg(test)]
