@@ -10,7 +10,7 @@
 //! Both are the World Flow the stream's current estimate implies; when the streams agree
 //! (`x^W = Φ_C(x^E)` in physical units) they are the same pose.
 
-use candle_core::{Device, Result};
+use candle_core::{Device, Result, Tensor};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::config::PolicyConfig;
@@ -169,6 +169,25 @@ fn write_tokens(
     }
 }
 
+/// `PriorSeg`'s input (B, N, 7): every point of each observation in Ego coordinates, its
+/// colour and the gripper flag.
+///
+/// # Errors
+/// candle's, when the observations have different point counts.
+pub fn seg_points_tensor(observations: &[Observation], device: &Device) -> Result<Tensor> {
+    let n = observations.first().map_or(0, |o| o.points_world.len());
+    let mut values = Vec::with_capacity(observations.len() * n * POINT_FEATURES);
+    for observation in observations {
+        let ego = points_in_ee(&observation.world_from_ee, &observation.points_world);
+        for (i, p) in ego.iter().enumerate() {
+            values.extend(*p);
+            values.extend(observation.colors[i]);
+            values.push(gripper_flag(observation, i));
+        }
+    }
+    tensor(values, &[observations.len(), n, POINT_FEATURES], device)
+}
+
 /// The observations' tensors, the fine centres chosen among the points marked foreground
 /// (`foreground[b]` per cloud point; gripper points always count), and the groups used.
 ///
@@ -185,7 +204,6 @@ pub fn observation_tensors(
     let mut groups = Vec::with_capacity(batch);
     // Per stream: fine features, centres, mask, coarse features, centres, mask.
     let mut parts: [[Vec<f32>; 6]; 2] = Default::default();
-    let mut seg = Vec::new();
     let mut words = Vec::new();
     for (b, observation) in observations.iter().enumerate() {
         let n = observation.points_world.len();
@@ -209,7 +227,6 @@ pub fn observation_tensors(
             seed ^ b as u64,
         );
         let ego = points_in_ee(&observation.world_from_ee, &observation.points_world);
-        let flag = |i: usize| gripper_flag(observation, i);
         for (s, coordinates) in [&observation.points_world, &ego].into_iter().enumerate() {
             let [ff, fc, fm, cf, cc, cm] = &mut parts[s];
             let points = (coordinates.as_slice(), observation);
@@ -226,15 +243,10 @@ pub fn observation_tensors(
                 [cf, cc, cm],
             );
         }
-        for (i, p) in ego.iter().enumerate() {
-            seg.extend(*p);
-            seg.extend(observation.colors[i]);
-            seg.push(flag(i));
-        }
         words.extend(bag_of_words(&observation.instruction, config.vocabulary));
         groups.push(group);
     }
-    let n = observations.first().map_or(0, |o| o.points_world.len());
+
     let streams = parts.map(|[ff, fc, fm, cf, cc, cm]| -> Result<StreamTokens> {
         Ok(StreamTokens {
             fine_features: tensor(
@@ -267,7 +279,7 @@ pub fn observation_tensors(
     Ok((
         ObservationTensors {
             streams: [world?, ego?],
-            seg_points: tensor(seg, &[batch, n, POINT_FEATURES], device)?,
+            seg_points: seg_points_tensor(observations, device)?,
             words: tensor(words, &[batch, config.vocabulary], device)?,
         },
         groups,

@@ -9,7 +9,7 @@
 use candle_core::{Device, Result};
 use candle_nn::ops::sigmoid;
 
-use super::batch::{Observation, flow_tensors, observation_tensors, pose_of};
+use super::batch::{Observation, flow_tensors, observation_tensors, pose_of, seg_points_tensor};
 use super::coupling::{Action10, Normalization, coupled_prior, phi};
 use super::flow_matching::{EULER_STEPS, euler_step, euler_times};
 use super::model::{Encoded, Policy};
@@ -83,15 +83,9 @@ impl<'a> Inference<'a> {
         let device = Device::Cpu;
         let config = policy.config().clone();
         let mut sampler = Sampler::new(seed);
-        let (seg_input, _) = observation_tensors(
-            std::slice::from_ref(&observation),
-            &[Vec::new()],
-            &config,
-            seed,
-            &device,
-        )?;
+        let seg_points = seg_points_tensor(std::slice::from_ref(&observation), &device)?;
         let cloud = observation.cloud_len();
-        let foreground: Vec<f32> = sigmoid(&policy.prior_seg(&seg_input)?.narrow(1, 0, cloud)?)?
+        let foreground: Vec<f32> = sigmoid(&policy.prior_seg(&seg_points)?.narrow(1, 0, cloud)?)?
             .squeeze(0)?
             .to_vec1()?;
         let mask = vec![foreground.iter().map(|p| *p >= 0.5).collect::<Vec<bool>>()];

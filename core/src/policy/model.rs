@@ -222,12 +222,13 @@ impl Policy {
         &self.config
     }
 
-    /// `PriorSeg`'s foreground logits (B, N) for every point of the observation.
+    /// `PriorSeg`'s foreground logits (B, N) for every point of the observations, from their
+    /// `seg_points` (B, N, 7).
     ///
     /// # Errors
     /// candle's, for inputs of the wrong shape.
-    pub fn prior_seg(&self, observation: &ObservationTensors) -> Result<Tensor> {
-        let per_point = self.seg_points.forward(&observation.seg_points)?.gelu()?;
+    pub fn prior_seg(&self, seg_points: &Tensor) -> Result<Tensor> {
+        let per_point = self.seg_points.forward(seg_points)?.gelu()?;
         let (_, n, _) = per_point.dims3()?;
         let global = per_point.max_keepdim(1)?.repeat((1, n, 1))?;
         self.seg_head

@@ -252,7 +252,10 @@ impl Trainer {
         let world = masked_mse(&predicted[0], &tensor(vw, &shape, &device)?, &mask)?;
         let ego = masked_mse(&predicted[1], &tensor(ve, &shape, &device)?, &mask)?;
         let cloud = batch.first().map_or(0, |s| s.observation.cloud_len());
-        let logits = self.policy.prior_seg(&observed)?.narrow(1, 0, cloud)?;
+        let logits = self
+            .policy
+            .prior_seg(&observed.seg_points)?
+            .narrow(1, 0, cloud)?;
         let q: Vec<f32> = batch
             .iter()
             .flat_map(|s| s.foreground.iter().copied())
