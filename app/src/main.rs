@@ -68,6 +68,7 @@ fn run(cli: Cli) -> Result<String> {
             )?
         }
         Some(Command::Infer(args)) => commands::infer::run(&args.into())?,
+        Some(Command::Eval(args)) => commands::eval::run(&args.try_into()?)?,
     })
 }
 

@@ -23,7 +23,7 @@ use umr_core::geometry::horizon::DEFAULT_HORIZON;
 
 pub use augment_args::AugmentArgs;
 pub use convert_args::ConvertArgs;
-pub use policy_args::{InferArgs, PolicySize, TrainArgs};
+pub use policy_args::{EvalArgs, InferArgs, PolicySize, TrainArgs};
 pub use render_args::{RenderArgs, parse_ghosts, parse_size};
 pub use segment_args::SegmentArgs;
 pub use values::{CameraArg, ColorArg, CompressionArg, ViewArg};
@@ -61,6 +61,8 @@ pub enum Command {
     Train(TrainArgs),
     /// Predict both action chunks at one frame with a trained policy.
     Infer(InferArgs),
+    /// Score a trained policy against demonstrations' own chunks.
+    Eval(EvalArgs),
 }
 
 /// Arguments of `umr view`.

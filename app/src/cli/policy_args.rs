@@ -1,4 +1,4 @@
-//! `umr train` and `umr infer`: their arguments, and the options they make.
+//! `umr train`, `umr infer` and `umr eval`: their arguments, and the options they make.
 
 use std::path::PathBuf;
 
@@ -6,6 +6,7 @@ use clap::{Args, ValueEnum};
 use umr_core::policy::config::PolicyConfig;
 
 use crate::AppError;
+use crate::commands::eval::EvalOptions;
 use crate::commands::infer::InferOptions;
 use crate::commands::train::TrainOptions;
 
@@ -107,5 +108,47 @@ impl From<InferArgs> for InferOptions {
             seed: args.seed,
             json: args.json,
         }
+    }
+}
+
+/// Arguments of `umr eval`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// Checkpoint directory (from `umr train`).
+    pub model: PathBuf,
+    /// Episode NPZ files.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Predict at every this many frames.
+    #[arg(long, default_value_t = 8)]
+    pub stride: usize,
+    /// Seed of the cloud subsamples and the priors.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Labels of the manipulated object(s) in a `labels` layer, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub manipulated: Vec<i64>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl TryFrom<EvalArgs> for EvalOptions {
+    type Error = AppError;
+
+    fn try_from(args: EvalArgs) -> Result<Self, AppError> {
+        if args.stride == 0 {
+            return Err(AppError::InvalidArgument(
+                "--stride must be at least 1, not 0".into(),
+            ));
+        }
+        Ok(Self {
+            model: args.model,
+            inputs: args.files,
+            stride: args.stride,
+            seed: args.seed,
+            manipulated: args.manipulated,
+            json: args.json,
+        })
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod augment;
 pub mod convert;
+pub mod eval;
 pub mod flow;
 pub mod infer;
 pub mod info;

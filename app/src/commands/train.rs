@@ -287,6 +287,25 @@ mod tests {
             128
         );
 
+        let scored = crate::commands::eval::run(&crate::commands::eval::EvalOptions {
+            model: options.out.clone(),
+            inputs: vec![sample.clone()],
+            stride: 60,
+            seed: 0,
+            manipulated: vec![1],
+            json: true,
+        })
+        .unwrap();
+        let scored: serde_json::Value = serde_json::from_str(&scored).unwrap();
+        let scores = &scored[0]["scores"];
+        assert_eq!(scores["frames"], 4, "{scored}");
+        assert!(
+            scores["translation_error_m"].as_f64().unwrap() > 0.0,
+            "{scored}"
+        );
+        assert!((0.0..=1.0).contains(&scores["gripper_accuracy"].as_f64().unwrap()));
+        assert!(scores.get("prior_seg_iou_labels").is_some(), "{scored}");
+
         // A second run into the same directory needs --force; a stop request ends it after
         // one step with a complete checkpoint.
         let error = run(&options, &mut |_, _| {}, &AtomicBool::new(false)).unwrap_err();

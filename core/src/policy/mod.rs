@@ -25,6 +25,7 @@ pub mod chunk_targets;
 pub mod config;
 pub mod coupling;
 pub mod dataset;
+pub mod evaluation;
 pub mod flow_matching;
 pub mod infer;
 pub mod model;

@@ -1,0 +1,133 @@
+//! A policy against a demonstration's own chunks, at every `stride`-th frame: the Ego
+//! translation error (mean over the in-episode steps k, and at the last of them), the rotation
+//! error, the gripper's open/closed agreement, the World–Ego consistency of each prediction, and
+//! `PriorSeg`'s intersection over union with the teacher's foreground and, when given, with the
+//! labelled manipulated object.
+
+use candle_core::Result;
+
+use super::batch::{Observation, pose_of};
+use super::chunk_targets::chunk_targets;
+use super::coupling::Normalization;
+use super::infer::Inference;
+use super::model::Policy;
+use crate::episode::Episode;
+use crate::geometry::se3::rotation_distance_rad;
+
+/// Pooled scores of one episode (means over the evaluated frames unless said otherwise).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct PolicyScores {
+    /// Frames evaluated.
+    pub frames: usize,
+    /// Ego translation error, mean over the in-episode steps (m).
+    pub translation_error_m: f64,
+    /// Ego translation error at the last in-episode step (m).
+    pub final_translation_error_m: f64,
+    /// Rotation error, mean over the in-episode steps (rad).
+    pub rotation_error_rad: f64,
+    /// Share of in-episode steps whose gripper command (≥ 0.5 closed) matches.
+    pub gripper_accuracy: f64,
+    /// World–Ego consistency, mean (m).
+    pub consistency_m: f64,
+    /// World–Ego consistency, worst frame (m).
+    pub worst_consistency_m: f64,
+    /// `PriorSeg` against the teacher's q ≥ 0.5, pooled intersection over union.
+    pub prior_seg_iou_teacher: Option<f64>,
+    /// `PriorSeg` against the labelled manipulated object, pooled.
+    pub prior_seg_iou_labels: Option<f64>,
+}
+
+fn iou([both, either]: [usize; 2]) -> Option<f64> {
+    #[allow(clippy::cast_precision_loss)]
+    (either > 0).then(|| both as f64 / either as f64)
+}
+
+/// Evaluate `policy` on `episode` at frames 0, `stride`, …; `foreground` is the teacher's q
+/// (T·N) and `labels` the manipulated-object truth per point (T·N), if any. Frame t's cloud and
+/// prior use seed `seed + t`.
+///
+/// # Errors
+/// candle's.
+#[allow(clippy::cast_precision_loss)]
+pub fn evaluate_policy(
+    policy: &Policy,
+    stats: [Normalization; 2],
+    episode: &Episode,
+    foreground: &[f32],
+    labels: Option<&[bool]>,
+    stride: usize,
+    seed: u64,
+) -> Result<PolicyScores> {
+    let config = policy.config();
+    let n = episode.points_per_frame();
+    let mut scores = PolicyScores::default();
+    let (mut steps, mut gripper_hits) = (0usize, 0usize);
+    let (mut teacher, mut truth) = ([0usize; 2], [0usize; 2]);
+    for t in (0..episode.frames()).step_by(stride.max(1)) {
+        let frame_seed = seed.wrapping_add(t as u64);
+        let observation = Observation::from_episode(episode, t, config, frame_seed);
+        let indices = observation.cloud_indices.clone();
+        let prediction = Inference::new(policy, stats, observation, frame_seed)?.finish()?;
+        let targets = chunk_targets(
+            episode.world_from_ee(),
+            episode.gripper(),
+            t,
+            config.horizon,
+        )
+        .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+        let valid: Vec<usize> = (0..config.horizon).filter(|&k| targets.mask[k]).collect();
+        let Some(&last) = valid.last() else {
+            continue;
+        };
+        let distance = |k: usize| {
+            let (p, q) = (prediction.ego[k], targets.ego[k]);
+            f64::from((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+        };
+        scores.frames += 1;
+        scores.translation_error_m +=
+            valid.iter().map(|&k| distance(k)).sum::<f64>() / valid.len() as f64;
+        scores.final_translation_error_m += distance(last);
+        scores.rotation_error_rad += valid
+            .iter()
+            .map(|&k| {
+                rotation_distance_rad(&pose_of(&prediction.ego[k]), &pose_of(&targets.ego[k]))
+            })
+            .sum::<f64>()
+            / valid.len() as f64;
+        for &k in &valid {
+            steps += 1;
+            gripper_hits +=
+                usize::from((prediction.ego[k][9] >= 0.5) == (targets.ego[k][9] >= 0.5));
+        }
+        scores.consistency_m += prediction.consistency.translation_m;
+        scores.worst_consistency_m = scores
+            .worst_consistency_m
+            .max(prediction.consistency.translation_m);
+        for (j, &i) in indices.iter().enumerate() {
+            let predicted = prediction.foreground[j] >= 0.5;
+            let by_teacher = foreground.get(t * n + i).is_some_and(|q| *q >= 0.5);
+            teacher[0] += usize::from(predicted && by_teacher);
+            teacher[1] += usize::from(predicted || by_teacher);
+            if let Some(labels) = labels {
+                let labelled = labels.get(t * n + i).copied().unwrap_or(false);
+                truth[0] += usize::from(predicted && labelled);
+                truth[1] += usize::from(predicted || labelled);
+            }
+        }
+    }
+    if scores.frames > 0 {
+        let frames = scores.frames as f64;
+        scores.translation_error_m /= frames;
+        scores.final_translation_error_m /= frames;
+        scores.rotation_error_rad /= frames;
+        scores.consistency_m /= frames;
+    }
+    scores.gripper_accuracy = if steps > 0 {
+        gripper_hits as f64 / steps as f64
+    } else {
+        0.0
+    };
+    scores.prior_seg_iou_teacher = iou(teacher);
+    scores.prior_seg_iou_labels = labels.and_then(|_| iou(truth));
+    Ok(scores)
+}
