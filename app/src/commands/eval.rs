@@ -6,15 +6,13 @@
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
-use std::sync::Arc;
 
-use umr_core::episode::layer_names::{FOREGROUND, LABELS};
+use umr_core::episode::layer_names::LABELS;
 use umr_core::episode::read_npz_file;
-use umr_core::error::InFile;
 use umr_core::policy::checkpoint::load;
 use umr_core::policy::evaluation::{PolicyScores, evaluate_policy};
-use umr_core::segmentation::{TeacherConfig, segment};
 
+use super::train::foreground_or_teacher;
 use crate::AppError;
 
 /// What `eval` does.
@@ -43,22 +41,7 @@ pub fn run(options: &EvalOptions) -> Result<String, AppError> {
     let mut results = Vec::new();
     for file in &options.inputs {
         let episode = read_npz_file(file)?;
-        #[allow(clippy::cast_possible_truncation)]
-        let foreground: Vec<f32> = match episode
-            .layer(FOREGROUND)
-            .and_then(|l| l.array.data.to_f64_vec())
-        {
-            Some(values) => values.into_iter().map(|v| v as f32).collect(),
-            None => {
-                segment(
-                    Arc::new(episode.clone()),
-                    &TeacherConfig::default(),
-                    &mut |_, _| true,
-                )
-                .map_err(|e| InFile::new(file.display(), e))?
-                .foreground
-            }
-        };
+        let foreground = foreground_or_teacher(&episode, file)?;
         #[allow(clippy::cast_possible_truncation)]
         let labels: Option<Vec<bool>> = episode
             .layer(LABELS)

@@ -12,7 +12,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use umr_core::episode::layer_names::FOREGROUND;
-use umr_core::episode::read_npz_file;
+use umr_core::episode::{Episode, read_npz_file};
 use umr_core::error::InFile;
 use umr_core::fs::write_atomic;
 use umr_core::policy::checkpoint::{CONFIG_FILE, CheckpointMeta, WEIGHTS_FILE, save};
@@ -86,6 +86,28 @@ pub fn episode_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, AppError> {
     Ok(files)
 }
 
+/// The foreground q (T·N) of `episode` (read from `file`): its `foreground` layer, else the
+/// segmentation teacher's.
+///
+/// # Errors
+/// The teacher's, naming the file.
+pub fn foreground_or_teacher(episode: &Episode, file: &Path) -> Result<Vec<f32>, AppError> {
+    #[allow(clippy::cast_possible_truncation)]
+    match episode
+        .layer(FOREGROUND)
+        .and_then(|l| l.array.data.to_f64_vec())
+    {
+        Some(values) => Ok(values.into_iter().map(|v| v as f32).collect()),
+        None => Ok(segment(
+            Arc::new(episode.clone()),
+            &TeacherConfig::default(),
+            &mut |_, _| true,
+        )
+        .map_err(|e| InFile::new(file.display(), e))?
+        .foreground),
+    }
+}
+
 /// The training samples of every file, the foreground from its layer or the teacher.
 fn load_samples(
     files: &[PathBuf],
@@ -94,22 +116,7 @@ fn load_samples(
     let mut samples = Vec::new();
     for (k, file) in files.iter().enumerate() {
         let episode = read_npz_file(file)?;
-        let foreground: Vec<f32> = match episode
-            .layer(FOREGROUND)
-            .and_then(|l| l.array.data.to_f64_vec())
-        {
-            #[allow(clippy::cast_possible_truncation)]
-            Some(values) => values.into_iter().map(|v| v as f32).collect(),
-            None => {
-                segment(
-                    Arc::new(episode.clone()),
-                    &TeacherConfig::default(),
-                    &mut |_, _| true,
-                )
-                .map_err(|e| InFile::new(file.display(), e))?
-                .foreground
-            }
-        };
+        let foreground = foreground_or_teacher(&episode, file)?;
         samples.extend(
             episode_samples(
                 &episode,
