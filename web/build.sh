@@ -63,7 +63,11 @@ wasm-bindgen --target web --no-typescript --out-dir "$stage" "$input"
 cp index.html "$stage/index.html"
 cp web/umr_worker.js "$stage/umr_worker.js"
 cp assets/sample_lift.npz "$stage/sample_lift.npz"
-for file in index.html umr_web.js umr_worker.js umr_web_bg.wasm sample_lift.npz; do
+# The bundled policy checkpoint, fetched by the page when its Policy panel is first opened.
+mkdir -p "$stage/policy" "$out/policy"
+cp assets/policy/config.json assets/policy/model.safetensors "$stage/policy/"
+for file in index.html umr_web.js umr_worker.js umr_web_bg.wasm sample_lift.npz \
+    policy/config.json policy/model.safetensors; do
     mv -f "$stage/$file" "$out/$file"
 done
 printf 'built %s: umr_web_bg.wasm %s bytes (%s)\n' "$out" "$(wc -c < "$out/umr_web_bg.wasm")" \

@@ -67,7 +67,7 @@ fn run(cli: Cli) -> Result<String> {
                 &stop,
             )?
         }
-        Some(Command::Infer(args)) => commands::infer::run(&args.into())?,
+        Some(Command::Infer(args)) => commands::infer::run(&args.try_into()?)?,
         Some(Command::Eval(args)) => commands::eval::run(&args.try_into()?)?,
     })
 }

@@ -696,3 +696,63 @@ fn convert_reduces_the_ground_truth_with_the_same_points() {
     );
     assert!(!other.exists());
 }
+
+#[test]
+fn infer_rejects_bad_requests_and_a_trace_over_its_input_with_one_line() {
+    let sample = sample();
+    let s = sample.to_str().unwrap();
+    let policy = sample.parent().unwrap().join("policy");
+    let p = policy.to_str().unwrap();
+    assert_one_line_error(
+        &umr(&["infer", p, s, "--frame", "3", "--repeat", "0"]),
+        "--repeat must be at least 1",
+    );
+    assert_one_line_error(
+        &umr(&[
+            "infer",
+            p,
+            s,
+            "--frame",
+            "3",
+            "--trace",
+            "never-written.npz",
+            "--trace-step",
+            "10",
+        ]),
+        "--trace-step must be below the 10 Euler steps",
+    );
+    assert_one_line_error(
+        &umr(&["infer", p, s, "--frame", "3", "--trace", s]),
+        "sample_lift.npz",
+    );
+    assert_one_line_error(&umr(&["infer", p, s, "--frame", "222"]), "--frame 222");
+    // A trace is written and holds the raw inputs and candle's outputs.
+    let tmp = temp_dir("trace");
+    let trace = tmp.path().join("trace.npz");
+    let output = umr(&[
+        "infer",
+        p,
+        s,
+        "--frame",
+        "30",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(output.status.success(), "{output:?}");
+    let names: Vec<String> = umr_core::episode::npz::read_npz_arrays_file(&trace)
+        .unwrap()
+        .into_iter()
+        .map(|(name, _)| name)
+        .collect();
+    for name in [
+        "points_world",
+        "fine_neighbours",
+        "x_ego",
+        "tau",
+        "velocity_ego",
+        "prior_seg_logits",
+    ] {
+        assert!(names.iter().any(|n| n == name), "{name} in {names:?}");
+    }
+}

@@ -397,6 +397,7 @@ fn des_panel_analyses_samples_previews_and_goes_back_to_the_source() {
         &umr_app::render::scene::OverlayExtras {
             reference: Some(&reference),
             gizmo: None,
+            policy: None,
         },
     );
     let t = chunk.frame;
@@ -580,4 +581,147 @@ fn des_panel_lists_each_object_with_its_role() {
     harness.get_by_label_contains("place_target (");
     // The place stage belongs to the target, not to the table.
     harness.get_by_label_contains("place[");
+}
+
+#[test]
+fn policy_panel_loads_the_bundled_checkpoint_when_opened_steps_the_flow_and_draws_both_streams() {
+    let mut harness = harness();
+    harness.run();
+    assert!(!harness.state().policy_status().loaded);
+    harness.get_by_label("Policy").click();
+    harness.run();
+    let error = harness
+        .state_mut()
+        .policy_panel_mut()
+        .0
+        .load_error()
+        .map(str::to_string);
+    assert!(harness.state().policy_status().loaded, "{error:?}");
+    harness.get_by_label_contains("bundled (assets/policy)");
+    harness.state_mut().state_mut().set_frame(60);
+    harness.run();
+    // Step: a prediction at the current frame, its first Euler step drawn.
+    harness.get_by_label("Step").click();
+    harness.run();
+    let status = harness.state().policy_status();
+    assert_eq!((status.frame, status.step), (Some(60), 1));
+    harness.get_by_label_contains("step 1/10");
+    let early = harness.state().state().policy_overlay().cloned().unwrap();
+    assert_eq!(early.world.len(), 32);
+    assert_eq!(early.ego_in_world.len(), 32);
+    assert!(early.foreground.is_empty());
+    harness.get_by_label("Run to end").click();
+    harness.run();
+    let status = harness.state().policy_status();
+    assert_eq!(status.step, 10);
+    let done = harness.state().state().policy_overlay().cloned().unwrap();
+    assert_ne!(done.world, early.world);
+    // The bundled checkpoint is trained: its streams agree and its Ego chunk follows the
+    // demonstration's far better than an untrained network's (the sample was held out of its
+    // training). Measured here: 18 mm World–Ego consistency and 5.9 cm mean error, against
+    // about 100 mm and 11 cm untrained.
+    assert!(status.consistency_m.unwrap() < 0.04, "{status:?}");
+    assert!(status.demo_error_m.unwrap() < 0.08, "{status:?}");
+    for (w, e) in done.world.iter().zip(&done.ego_in_world) {
+        assert!((w.translation.vector - e.translation.vector).norm() < 0.04);
+    }
+    // PriorSeg's foreground drawn over the cloud, as extra ghosts.
+    harness
+        .get_by_label_contains("Show PriorSeg foreground")
+        .click();
+    harness.run();
+    let shown = harness.state().state().policy_overlay().cloned().unwrap();
+    assert!(!shown.foreground.is_empty());
+    let chunk = harness.state().state().chunk().cloned().unwrap();
+    let episode = harness.state().state().episode().cloned().unwrap();
+    let options = umr_app::render::scene::OverlayOptions::default();
+    let plain = umr_app::render::scene::overlay(&episode, &chunk, &options);
+    let with_policy = umr_app::render::scene::overlay_with_extras(
+        &episode,
+        &chunk,
+        &options,
+        &umr_app::render::scene::OverlayExtras {
+            reference: None,
+            gizmo: None,
+            policy: Some(&shown),
+        },
+    );
+    assert_eq!(
+        with_policy.ghosts.len(),
+        plain.ghosts.len() + shown.foreground.len()
+    );
+    assert_eq!(
+        with_policy.lines.len(),
+        plain.lines.len() + 2 * (2 * 32 + 2 * 3)
+    );
+
+    // Predict while playing: a prediction at each new frame; frames that passed meanwhile
+    // are counted as skipped.
+    harness.get_by_label("Predict while playing").click();
+    harness.run();
+    let state = harness.state_mut().state_mut();
+    state.set_frame(100);
+    state.set_playing(true);
+    let (panel, state) = harness.state_mut().policy_panel_mut();
+    panel.tick(state);
+    state.set_frame(103);
+    panel.tick(state);
+    state.set_frame(104);
+    panel.tick(state);
+    let status = harness.state().policy_status();
+    assert_eq!(status.frame, Some(104));
+    assert_eq!(status.played, (3, 2));
+    // Another episode takes the prediction off the view.
+    harness.state_mut().state_mut().set_playing(false);
+    let sample = umr_app::sample::sample_path().unwrap();
+    assert!(harness.state_mut().state_mut().open_path(&sample));
+    harness.run();
+    assert!(harness.state().state().policy_overlay().is_none());
+}
+
+#[test]
+fn attachment_residual_is_plotted_per_ghost_offset_beside_the_identity_residual() {
+    let mut harness = harness();
+    harness.run();
+    let (plots, state) = harness.state_mut().plots_panel_mut();
+    let frames = state.frames();
+    let gripper = state.episode().unwrap().gripper().to_vec();
+    let attachment = plots.attachment(state).to_vec();
+    let ks: Vec<usize> = attachment.iter().map(|(k, _)| *k).collect();
+    assert_eq!(ks, vec![16, 32]);
+    for (k, values) in &attachment {
+        assert_eq!(values.len(), frames);
+        assert!(values[frames - k..].iter().all(Option::is_none));
+        assert!(values[..frames - k].iter().all(Option::is_some));
+    }
+    // The viewer's selection here (labelled points near the end-effector) is mostly the
+    // gripper, which World Flow carries exactly: millimetres throughout. The cube alone tells
+    // the grasp apart: World Flow carries it onto its recorded self while the gripper holds it,
+    // and misses it by centimetres before the grasp, when it stands still.
+    let episode = state.episode().unwrap();
+    let labels = episode.layer("labels").unwrap();
+    let n = episode.points_per_frame();
+    let cube = |t: usize| -> Vec<usize> {
+        (0..n)
+            .filter(|&i| labels.array.data.get_f64(t * n + i) == Some(1.0))
+            .collect()
+    };
+    let k = 16;
+    let on_cube = umr_core::geometry::attachment_residual::attachment_residuals(episode, k, &cube);
+    let closed: Vec<usize> = (0..frames - k)
+        .filter(|&t| gripper[t] > 0.5 && gripper[t + k] > 0.5)
+        .collect();
+    let median = |frames: &[usize]| {
+        let mut v: Vec<f64> = frames.iter().filter_map(|&t| on_cube[t]).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let approach: Vec<usize> = (0..closed[0].saturating_sub(k)).collect();
+    let (carrying_m, approaching_m) = (median(&closed), median(&approach));
+    assert!(carrying_m < 0.01, "{carrying_m}");
+    // Measured: 4.8 mm carrying, 13 mm approaching.
+    assert!(
+        approaching_m > 2.0 * carrying_m,
+        "{approaching_m} {carrying_m}"
+    );
 }

@@ -3,7 +3,9 @@
 //! shows the cloud, the step key advances the frame, a corrupted file shows the error panel and
 //! the open episode stays, the segmentation teacher runs in the page's Web Worker (Cancel stops
 //! it; the page keeps responding meanwhile; its time is printed next to the native
-//! single-thread teacher's), and a Rust panic is reported on the page.
+//! single-thread teacher's), the bundled policy checkpoint is fetched only when asked for and
+//! predicts a chunk in the page as natively (its latency printed beside the native one), and a
+//! Rust panic is reported on the page.
 //!
 //! Needs the site built with the test hooks (`web/build.sh --test-hooks`; `$UMR_WEB_DIST`, else
 //! `<workspace>/dist`) and `chromium` and `chromedriver` on `PATH` (or `$UMR_CHROMIUM`,
@@ -273,6 +275,38 @@ fn timed_segmentation(driver: &WebDriver, expect_frame: u64) -> SegmentationRun 
     }
 }
 
+/// The bundled policy's prediction natively on one thread at `frame` of the episode at `path`
+/// with `seed`: its World–Ego consistency (mm) and its latency (ms, median of five).
+fn native_single_thread_prediction(path: &Path, frame: usize, seed: u64) -> (f64, f64) {
+    use umr_core::policy::batch::Observation;
+    use umr_core::policy::infer::Inference;
+    let episode = umr_core::episode::read_npz_file(path).expect("sample");
+    let (policy, _, meta) =
+        umr_core::policy::checkpoint::load(&umr_tests::workspace_dir().join("assets/policy"))
+            .expect("the bundled checkpoint");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("one-thread pool");
+    let mut runs: Vec<(f64, f64)> = (0..5)
+        .map(|_| {
+            pool.install(|| {
+                let started = Instant::now();
+                let observation = Observation::from_episode(&episode, frame, policy.config(), seed);
+                let prediction = Inference::new(&policy, meta.stats(), observation, seed)
+                    .and_then(Inference::finish)
+                    .expect("native prediction");
+                (
+                    started.elapsed().as_secs_f64() * 1e3,
+                    prediction.consistency.translation_m * 1e3,
+                )
+            })
+        })
+        .collect();
+    runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    (runs[0].1, runs[2].0)
+}
+
 /// Seconds the teacher takes natively on one thread for the episode at `path` (what the page's
 /// single worker is measured against).
 fn native_single_thread_teacher_s(path: &Path) -> f64 {
@@ -447,6 +481,56 @@ fn browser_viewer_loads_the_sample_steps_frames_and_survives_bad_files() {
             run.longest_gap_ms
         );
     }
+
+    // The Policy panel's checkpoint is not fetched with the page: only when asked for (opening
+    // the panel). Then a prediction at the current frame matches the native one.
+    let before = state(&driver);
+    assert_eq!(before["policy_loaded"], false, "{before}");
+    driver
+        .execute("window.umr.handle.load_policy();", &[])
+        .expect("load the policy");
+    let loaded = wait_for(
+        &driver,
+        "the bundled policy checkpoint",
+        Duration::from_mins(1),
+        |s| s["policy_loaded"] == true || !s["policy_error"].is_null(),
+    );
+    assert!(loaded["policy_error"].is_null(), "{loaded}");
+    let frame = loaded["frame"].as_u64().expect("frame");
+    let mut page_ms = Vec::new();
+    for seed in [3, 4, 3] {
+        driver
+            .execute(&format!("window.umr.handle.predict_policy({seed});"), &[])
+            .expect("predict");
+        let predicted = wait_for(
+            &driver,
+            "the policy's prediction",
+            Duration::from_mins(1),
+            |s| {
+                s["policy_step"] == 10
+                    && s["policy_frame"] == frame
+                    && s["policy_latency_ms"].as_f64() != page_ms.last().copied()
+            },
+        );
+        page_ms.push(predicted["policy_latency_ms"].as_f64().expect("latency"));
+        if seed == 3 {
+            let (native_mm, _) =
+                native_single_thread_prediction(&site.join("sample_lift.npz"), frame as usize, 3);
+            let page_mm = predicted["policy_consistency_mm"]
+                .as_f64()
+                .expect("consistency");
+            assert!(
+                (page_mm - native_mm).abs() < 0.01 + 1e-3 * native_mm,
+                "page {page_mm} mm, native {native_mm} mm"
+            );
+        }
+    }
+    let (_, native_ms) =
+        native_single_thread_prediction(&site.join("sample_lift.npz"), frame as usize, 3);
+    println!(
+        "browser: one policy chunk (10 Euler steps) at frame {frame} took {page_ms:.0?} ms in \
+         the page, {native_ms:.0} ms natively on one thread (median of five)"
+    );
 
     // A Rust panic is reported on the page instead of a frozen canvas.
     driver

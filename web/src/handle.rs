@@ -28,6 +28,8 @@ struct Shared {
     panic_requested: bool,
     segment_requested: bool,
     cancel_requested: bool,
+    policy_load_requested: bool,
+    policy_predict_requested: Option<u64>,
 }
 
 /// The running viewer, as JavaScript sees it.
@@ -117,6 +119,20 @@ impl WebHandle {
         self.request(|shared| shared.cancel_requested = true);
     }
 
+    /// Load the bundled policy checkpoint (what opening the Policy panel does): fetched from
+    /// `policy/` beside the page, only now. `state_json` reports `policy_loaded` and
+    /// `policy_error`.
+    pub fn load_policy(&self) {
+        self.request(|shared| shared.policy_load_requested = true);
+    }
+
+    /// Predict a chunk at the current frame with `seed` (the Policy panel's Run to end), once
+    /// the checkpoint is loaded; `state_json` reports the frame, the step, the latency and the
+    /// World–Ego consistency (`policy_*`).
+    pub fn predict_policy(&self, seed: u32) {
+        self.request(|shared| shared.policy_predict_requested = Some(u64::from(seed)));
+    }
+
     /// Make the viewer panic in its next frame: how the browser test checks that a panic is
     /// reported on the page rather than freezing it. Only in a build with the `test-hooks`
     /// feature.
@@ -165,7 +181,7 @@ struct WebApp {
 
 impl eframe::App for WebApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
-        let (incoming, segment_requested, cancel_requested) = {
+        let (incoming, segment_requested, cancel_requested, policy_load, policy_predict) = {
             let mut shared = self.shared.borrow_mut();
             #[cfg(feature = "test-hooks")]
             assert!(
@@ -174,7 +190,14 @@ impl eframe::App for WebApp {
             );
             let segment = std::mem::take(&mut shared.segment_requested);
             let cancel = std::mem::take(&mut shared.cancel_requested);
-            (shared.inbox.drain(), segment, cancel)
+            let load = std::mem::take(&mut shared.policy_load_requested);
+            // A prediction waits for the checkpoint.
+            let predict = if self.viewer.policy_status().loaded {
+                shared.policy_predict_requested.take()
+            } else {
+                None
+            };
+            (shared.inbox.drain(), segment, cancel, load, predict)
         };
         let inbox = self.viewer.inbox();
         for file in incoming {
@@ -185,6 +208,14 @@ impl eframe::App for WebApp {
         }
         if cancel_requested {
             self.viewer.cancel_segmentation();
+        }
+        if policy_load {
+            self.viewer.policy_panel_mut().0.load_bundled(ui.ctx());
+        }
+        if let Some(seed) = policy_predict {
+            let (panel, state) = self.viewer.policy_panel_mut();
+            panel.set_seed(seed);
+            panel.run_to_end(state);
         }
         let render_state = frame.wgpu_render_state().cloned();
         self.viewer.show(ui, render_state.as_ref());

@@ -35,6 +35,18 @@ pub struct PageStatus {
     /// Where the running or last segmentation ran: `worker` (the page's Web Worker) or `page`
     /// (the page's thread, where no worker could start).
     pub segmentation_runner: Option<String>,
+    /// Whether the Policy panel's checkpoint is loaded (fetched when the panel is first opened).
+    pub policy_loaded: bool,
+    /// Why the checkpoint did not load, if it did not.
+    pub policy_error: Option<String>,
+    /// The frame of the prediction shown.
+    pub policy_frame: Option<usize>,
+    /// Its Euler step shown (10: the finished chunk).
+    pub policy_step: usize,
+    /// How long that prediction took in the page (ms).
+    pub policy_latency_ms: Option<f64>,
+    /// Its World–Ego consistency (mm).
+    pub policy_consistency_mm: Option<f64>,
 }
 
 impl PageStatus {
@@ -57,6 +69,13 @@ impl PageStatus {
         });
         self.segmentation_progress = app.segmentation_progress().map(|(d, t)| [d, t]);
         self.segmentation_runner = app.segmentation_runner().map(str::to_string);
+        let policy = app.policy_status();
+        self.policy_loaded = policy.loaded;
+        self.policy_error = app.policy_load_error().map(str::to_string);
+        self.policy_frame = policy.frame;
+        self.policy_step = policy.step;
+        self.policy_latency_ms = policy.latency_ms;
+        self.policy_consistency_mm = policy.consistency_m.map(|m| m * 1e3);
         let drawn = app.last_render().filter(|r| {
             r.episode_revision == state.episode_revision() && state.episode().is_some()
         });
@@ -103,6 +122,8 @@ mod tests {
         assert_eq!(status.layers, vec!["labels".to_string()]);
         assert_eq!(status.segmentation_progress, None);
         assert_eq!(status.segmentation_runner, None);
+        assert!(!status.policy_loaded);
+        assert_eq!(status.policy_frame, None);
         let json: serde_json::Value = serde_json::to_value(&status).unwrap();
         assert_eq!(json["frames"], 222);
         assert!(json["error"].is_string());

@@ -3,20 +3,40 @@
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use umr_core::policy::config::PolicyConfig;
+use umr_core::policy::config::{Activation, PolicyConfig};
+use umr_core::policy::flow_matching::EULER_STEPS;
 
 use crate::AppError;
 use crate::commands::eval::EvalOptions;
 use crate::commands::infer::InferOptions;
+use crate::commands::teacher_cache::TeacherCache;
 use crate::commands::train::TrainOptions;
 
 /// The network's size.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum PolicySize {
-    /// The default (about 1 M parameters).
+    /// The default (about 0.56 M parameters).
     Default,
     /// The tests' (under 50 k parameters): seconds per hundred steps.
     Tiny,
+}
+
+/// The MLPs' nonlinearity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ActivationArg {
+    /// max(x, 0), the default: cheapest on a CPU.
+    Relu,
+    /// GELU, tanh approximation.
+    Gelu,
+}
+
+/// The teacher cache that `--teacher-cache DIR` / `--no-teacher-cache` ask for.
+fn teacher_cache(dir: Option<PathBuf>, none: bool) -> TeacherCache {
+    TeacherCache::new(if none {
+        None
+    } else {
+        dir.or_else(TeacherCache::default_dir)
+    })
 }
 
 /// Arguments of `umr train`.
@@ -43,6 +63,25 @@ pub struct TrainArgs {
     /// Network size.
     #[arg(long, value_enum, default_value = "default")]
     pub size: PolicySize,
+    /// The MLPs' nonlinearity.
+    #[arg(long, value_enum, default_value = "relu")]
+    pub activation: ActivationArg,
+    /// Peak learning rate of the warm-up cosine schedule.
+    #[arg(long, default_value_t = 1e-3)]
+    pub learning_rate: f64,
+    /// The length unit (mm) of the coordinates the network sees.
+    #[arg(long, default_value_t = 100)]
+    pub coordinate_unit_mm: usize,
+    /// DES variants per source episode, made in memory for training (seeded by --seed).
+    #[arg(long, default_value_t = 0)]
+    pub des: usize,
+    /// Cache the segmentation teacher's foregrounds here (default: `$UMR_CACHE_DIR/teacher`,
+    /// `$XDG_CACHE_HOME/umr/teacher` or `~/.cache/umr/teacher`).
+    #[arg(long, conflicts_with = "no_teacher_cache")]
+    pub teacher_cache: Option<PathBuf>,
+    /// Run the teacher for every file without a foreground layer, caching nothing.
+    #[arg(long)]
+    pub no_teacher_cache: bool,
     /// Replace an existing checkpoint in --out.
     #[arg(long)]
     pub force: bool,
@@ -52,6 +91,12 @@ impl TryFrom<TrainArgs> for TrainOptions {
     type Error = AppError;
 
     fn try_from(args: TrainArgs) -> Result<Self, AppError> {
+        if !(args.learning_rate.is_finite() && args.learning_rate > 0.0) {
+            return Err(AppError::InvalidArgument(format!(
+                "--learning-rate must be a positive number, not {}",
+                args.learning_rate
+            )));
+        }
         for (flag, value) in [
             ("--steps", args.steps),
             ("--batch", args.batch),
@@ -63,7 +108,11 @@ impl TryFrom<TrainArgs> for TrainOptions {
                 )));
             }
         }
-        let command = std::env::args().collect::<Vec<_>>().join(" ");
+        // `umr`, not the path the binary was started from: the record speaks of the command.
+        let command = std::iter::once("umr".to_string())
+            .chain(std::env::args().skip(1))
+            .collect::<Vec<_>>()
+            .join(" ");
         Ok(Self {
             inputs: args.data,
             out: args.out,
@@ -71,10 +120,20 @@ impl TryFrom<TrainArgs> for TrainOptions {
             seed: args.seed,
             batch: args.batch,
             stride: args.stride,
-            policy: match args.size {
-                PolicySize::Default => PolicyConfig::default(),
-                PolicySize::Tiny => PolicyConfig::tiny(),
+            policy: PolicyConfig {
+                coordinate_unit_mm: args.coordinate_unit_mm,
+                activation: match args.activation {
+                    ActivationArg::Relu => Activation::Relu,
+                    ActivationArg::Gelu => Activation::Gelu,
+                },
+                ..match args.size {
+                    PolicySize::Default => PolicyConfig::default(),
+                    PolicySize::Tiny => PolicyConfig::tiny(),
+                }
             },
+            des: args.des,
+            learning_rate: args.learning_rate,
+            teacher_cache: teacher_cache(args.teacher_cache, args.no_teacher_cache),
             force: args.force,
             command,
         })
@@ -94,20 +153,45 @@ pub struct InferArgs {
     /// Seed of the cloud subsample and the prior.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Predict this many times and report every latency and their median (a benchmark).
+    #[arg(long, default_value_t = 1)]
+    pub repeat: usize,
+    /// Write the inputs and outputs of one velocity evaluation to this NPZ (for
+    /// `bench/policy_numpy.py`).
+    #[arg(long)]
+    pub trace: Option<PathBuf>,
+    /// Euler steps taken before the traced evaluation (0 = the prior, at most 9).
+    #[arg(long, default_value_t = 3, requires = "trace")]
+    pub trace_step: usize,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
 }
 
-impl From<InferArgs> for InferOptions {
-    fn from(args: InferArgs) -> Self {
-        Self {
+impl TryFrom<InferArgs> for InferOptions {
+    type Error = AppError;
+
+    fn try_from(args: InferArgs) -> Result<Self, AppError> {
+        if args.trace_step >= EULER_STEPS {
+            return Err(AppError::InvalidArgument(format!(
+                "--trace-step must be below the {EULER_STEPS} Euler steps, not {}",
+                args.trace_step
+            )));
+        }
+        if args.repeat == 0 {
+            return Err(AppError::InvalidArgument(
+                "--repeat must be at least 1, not 0".into(),
+            ));
+        }
+        Ok(Self {
             model: args.model,
             input: args.file,
             frame: args.frame,
             seed: args.seed,
+            repeat: args.repeat,
+            trace: args.trace.map(|path| (path, args.trace_step)),
             json: args.json,
-        }
+        })
     }
 }
 
@@ -128,6 +212,13 @@ pub struct EvalArgs {
     /// Labels of the manipulated object(s) in a `labels` layer, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "1")]
     pub manipulated: Vec<i64>,
+    /// Cache the segmentation teacher's foregrounds here (default: `$UMR_CACHE_DIR/teacher`,
+    /// `$XDG_CACHE_HOME/umr/teacher` or `~/.cache/umr/teacher`).
+    #[arg(long, conflicts_with = "no_teacher_cache")]
+    pub teacher_cache: Option<PathBuf>,
+    /// Run the teacher for every file without a foreground layer, caching nothing.
+    #[arg(long)]
+    pub no_teacher_cache: bool,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -148,6 +239,7 @@ impl TryFrom<EvalArgs> for EvalOptions {
             stride: args.stride,
             seed: args.seed,
             manipulated: args.manipulated,
+            teacher_cache: teacher_cache(args.teacher_cache, args.no_teacher_cache),
             json: args.json,
         })
     }

@@ -12,7 +12,7 @@ use umr_core::episode::read_npz_file;
 use umr_core::policy::checkpoint::load;
 use umr_core::policy::evaluation::{PolicyScores, evaluate_policy};
 
-use super::train::foreground_or_teacher;
+use super::teacher_cache::TeacherCache;
 use crate::AppError;
 
 /// What `eval` does.
@@ -28,6 +28,8 @@ pub struct EvalOptions {
     pub seed: u64,
     /// Label values of the manipulated object(s) in `labels`.
     pub manipulated: Vec<i64>,
+    /// Where the teacher's foregrounds are cached.
+    pub teacher_cache: TeacherCache,
     /// Print JSON instead of text.
     pub json: bool,
 }
@@ -41,7 +43,7 @@ pub fn run(options: &EvalOptions) -> Result<String, AppError> {
     let mut results = Vec::new();
     for file in &options.inputs {
         let episode = read_npz_file(file)?;
-        let foreground = foreground_or_teacher(&episode, file)?;
+        let (foreground, _) = options.teacher_cache.foreground(&episode, file)?;
         #[allow(clippy::cast_possible_truncation)]
         let labels: Option<Vec<bool>> = episode
             .layer(LABELS)

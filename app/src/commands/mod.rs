@@ -11,6 +11,7 @@ pub mod info;
 pub mod output_guard;
 pub mod render;
 pub mod segment;
+pub mod teacher_cache;
 pub mod train;
 pub mod training_plot;
 

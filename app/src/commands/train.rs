@@ -1,6 +1,8 @@
-//! `umr train DATA... --out DIR [--steps S] [--seed S] [--batch B] [--stride K] [--size tiny]`:
-//! train the policy ([`umr_core::policy`]) on demonstrations (files, or directories of them),
-//! with the foreground from each file's `foreground` layer or else the segmentation teacher.
+//! `umr train DATA... --out DIR [--des N] [--steps S] [--seed S] [--batch B] [--stride K]
+//! [--size tiny]`: train the policy ([`umr_core::policy`]) on demonstrations (files, or
+//! directories of them) and, with `--des N`, N Data-Efficient Strategy variants of each made in
+//! memory, with the foreground from each file's `foreground` layer or else the segmentation
+//! teacher (cached, [`super::teacher_cache`]).
 //! Writes `DIR/loss.csv` (every step's loss per term), `DIR/loss.png`, and the checkpoint
 //! `DIR/model.safetensors` + `DIR/config.json` every tenth of the run and at the end, each file
 //! atomically: Ctrl-C stops after the current step and leaves a complete checkpoint.
@@ -11,18 +13,20 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use umr_core::des::{Des, DesConfig, DesError};
 use umr_core::episode::layer_names::FOREGROUND;
-use umr_core::episode::{Episode, read_npz_file};
-use umr_core::error::InFile;
+use umr_core::episode::npy::{ArrayData, NpyArray};
+use umr_core::episode::{Layer, read_npz_file};
+use umr_core::error::{EpisodeError, InFile};
 use umr_core::fs::write_atomic;
 use umr_core::policy::checkpoint::{CONFIG_FILE, CheckpointMeta, WEIGHTS_FILE, save};
 use umr_core::policy::config::PolicyConfig;
 use umr_core::policy::dataset::episode_samples;
 use umr_core::policy::train::{Losses, Trainer, TrainingConfig, TrainingSample, stream_statistics};
 use umr_core::rng::SplitMix64;
-use umr_core::segmentation::{TeacherConfig, segment};
 
 use super::output_guard::check_outputs;
+use super::teacher_cache::{ForegroundSource, TeacherCache};
 use super::training_plot::loss_png;
 use crate::AppError;
 
@@ -43,6 +47,12 @@ pub struct TrainOptions {
     pub stride: usize,
     /// The network's sizes.
     pub policy: PolicyConfig,
+    /// DES variants per source episode, made in memory (0: none).
+    pub des: usize,
+    /// Peak learning rate.
+    pub learning_rate: f64,
+    /// Where the teacher's foregrounds are cached.
+    pub teacher_cache: TeacherCache,
     /// Replace an existing checkpoint.
     pub force: bool,
     /// The command line, recorded in `config.json`.
@@ -86,49 +96,92 @@ pub fn episode_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, AppError> {
     Ok(files)
 }
 
-/// The foreground q (T·N) of `episode` (read from `file`): its `foreground` layer, else the
-/// segmentation teacher's.
-///
-/// # Errors
-/// The teacher's, naming the file.
-pub fn foreground_or_teacher(episode: &Episode, file: &Path) -> Result<Vec<f32>, AppError> {
-    #[allow(clippy::cast_possible_truncation)]
-    match episode
-        .layer(FOREGROUND)
-        .and_then(|l| l.array.data.to_f64_vec())
-    {
-        Some(values) => Ok(values.into_iter().map(|v| v as f32).collect()),
-        None => Ok(segment(
-            Arc::new(episode.clone()),
-            &TeacherConfig::default(),
-            &mut |_, _| true,
-        )
-        .map_err(|e| InFile::new(file.display(), e))?
-        .foreground),
-    }
+/// What the training data came to: the samples and how each file's foreground was found.
+struct Loaded {
+    samples: Vec<TrainingSample>,
+    /// Per file: where its foreground came from, DES variants made and drawn in vain.
+    files: Vec<serde_json::Value>,
+    variants: usize,
 }
 
-/// The training samples of every file, the foreground from its layer or the teacher.
-fn load_samples(
-    files: &[PathBuf],
-    options: &TrainOptions,
-) -> Result<Vec<TrainingSample>, AppError> {
-    let mut samples = Vec::new();
+/// The training samples of every file and, with `--des N`, of N DES variants of each, made in
+/// memory (the same seed gives the same variants). A variant keeps its source's foreground: DES
+/// moves points, never reorders them. A source that DES cannot analyse is an error naming it; a
+/// seed whose every draw is rejected is counted and skipped.
+fn load_samples(files: &[PathBuf], options: &TrainOptions) -> Result<Loaded, AppError> {
+    let mut loaded = Loaded {
+        samples: Vec::new(),
+        files: Vec::new(),
+        variants: 0,
+    };
     for (k, file) in files.iter().enumerate() {
-        let episode = read_npz_file(file)?;
-        let foreground = foreground_or_teacher(&episode, file)?;
-        samples.extend(
-            episode_samples(
-                &episode,
-                &foreground,
-                &options.policy,
-                options.stride,
-                options.seed ^ (k as u64) << 32,
-            )
-            .map_err(|e| InFile::new(file.display(), e))?,
+        let in_file = |e| InFile::new(file.display(), e);
+        let mut episode = read_npz_file(file)?;
+        let (foreground, source) = options.teacher_cache.foreground(&episode, file)?;
+        let seed = options.seed ^ (k as u64) << 32;
+        loaded.samples.extend(
+            episode_samples(&episode, &foreground, &options.policy, options.stride, seed)
+                .map_err(in_file)?,
         );
+        let (mut made, mut rejected) = (0, 0);
+        if options.des > 0 {
+            if episode.layer(FOREGROUND).is_none() {
+                episode
+                    .set_layer(Layer {
+                        name: FOREGROUND.into(),
+                        array: NpyArray {
+                            shape: vec![episode.frames(), episode.points_per_frame()],
+                            data: ArrayData::F32(foreground.clone()),
+                        },
+                    })
+                    .map_err(|kind| EpisodeError::new(file.display().to_string(), kind))?;
+            }
+            let des = Des::new(Arc::new(episode), DesConfig::default())
+                .map_err(|e| InFile::new(file.display(), e))?;
+            for i in 0..options.des {
+                let variant_seed = seed.wrapping_add(1 + i as u64);
+                let augmentation = match des.augment(variant_seed) {
+                    Ok(a) => a,
+                    Err(DesError::NoValidPerturbation { .. }) => {
+                        rejected += 1;
+                        continue;
+                    }
+                    Err(e) => return Err(InFile::new(file.display(), e).into()),
+                };
+                let variant = des
+                    .episode(&augmentation)
+                    .map_err(|e| InFile::new(file.display(), e))?;
+                loaded.samples.extend(
+                    episode_samples(
+                        &variant,
+                        &foreground,
+                        &options.policy,
+                        options.stride,
+                        variant_seed.rotate_left(17),
+                    )
+                    .map_err(in_file)?,
+                );
+                made += 1;
+            }
+        }
+        loaded.variants += made;
+        let mut entry = serde_json::json!({
+            "file": file.display().to_string(),
+            "foreground": source.name(),
+        });
+        if let ForegroundSource::Teacher {
+            cache_error: Some(reason),
+        } = &source
+        {
+            entry["cache_error"] = reason.clone().into();
+        }
+        if options.des > 0 {
+            entry["des_variants"] = made.into();
+            entry["des_rejected"] = rejected.into();
+        }
+        loaded.files.push(entry);
     }
-    Ok(samples)
+    Ok(loaded)
 }
 
 fn losses_csv(rows: &[(usize, f64, Losses)]) -> String {
@@ -175,10 +228,15 @@ pub fn run(
     let outputs = [CONFIG_FILE, WEIGHTS_FILE, "loss.csv", "loss.png"].map(|f| options.out.join(f));
     check_outputs(&files, &outputs, options.force)?;
     let started = Instant::now();
-    let samples = load_samples(&files, options)?;
+    let Loaded {
+        samples,
+        files: file_reports,
+        variants,
+    } = load_samples(&files, options)?;
     let stats = stream_statistics(&samples)
         .ok_or_else(|| AppError::InvalidArgument("the episodes give no training chunk".into()))?;
-    let training = TrainingConfig::for_steps(options.steps);
+    let mut training = TrainingConfig::for_steps(options.steps);
+    training.schedule.peak = options.learning_rate;
     let mut trainer = Trainer::new(&options.policy, training, stats, options.seed)?;
     let meta = |steps: usize| CheckpointMeta {
         policy: options.policy.clone(),
@@ -189,8 +247,11 @@ pub fn run(
             "steps": steps,
             "seed": options.seed,
             "batch": options.batch,
+            "learning_rate": options.learning_rate,
             "stride": options.stride,
             "episodes": files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
+            "des": options.des,
+            "des_variants": variants,
             "samples": samples.len(),
         }),
     };
@@ -220,6 +281,8 @@ pub fn run(
     Ok(serde_json::to_string_pretty(&serde_json::json!({
         "out": options.out.display().to_string(),
         "episodes": files.len(),
+        "des_variants": variants,
+        "files": file_reports,
         "samples": samples.len(),
         "parameters": trainer.params.count(),
         "steps": taken,
@@ -239,6 +302,7 @@ mod tests {
 
     use super::{TrainOptions, run};
     use crate::commands::infer::{self, InferOptions};
+    use crate::commands::teacher_cache::TeacherCache;
     use umr_core::policy::config::PolicyConfig;
 
     #[test]
@@ -254,6 +318,9 @@ mod tests {
             batch: 2,
             stride: 16,
             policy: PolicyConfig::tiny(),
+            des: 0,
+            learning_rate: 1e-3,
+            teacher_cache: TeacherCache::new(Some(dir.path().join("cache"))),
             force: false,
             command: "umr train (test)".into(),
         };
@@ -263,6 +330,7 @@ mod tests {
         let summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
         assert_eq!(summary["steps"], 30);
         assert_eq!(summary["samples"], 14);
+        assert_eq!(summary["files"][0]["foreground"], "teacher", "{summary}");
         let csv = std::fs::read_to_string(options.out.join("loss.csv")).unwrap();
         assert_eq!(csv.lines().count(), 31);
         assert!(csv.starts_with("step,learning_rate,total,ego,world,prior_seg\n"));
@@ -279,6 +347,8 @@ mod tests {
             input: sample.clone(),
             frame: 40,
             seed: 0,
+            repeat: 2,
+            trace: None,
             json: true,
         })
         .unwrap();
@@ -300,6 +370,7 @@ mod tests {
             stride: 60,
             seed: 0,
             manipulated: vec![1],
+            teacher_cache: options.teacher_cache.clone(),
             json: true,
         })
         .unwrap();
@@ -313,18 +384,26 @@ mod tests {
         assert!((0.0..=1.0).contains(&scores["gripper_accuracy"].as_f64().unwrap()));
         assert!(scores.get("prior_seg_iou_labels").is_some(), "{scored}");
 
-        // A second run into the same directory needs --force; a stop request ends it after
-        // one step with a complete checkpoint.
+        assert_eq!(predicted["latencies_ms"].as_array().unwrap().len(), 2);
+
+        // A second run into the same directory needs --force; this one adds two DES variants
+        // of the source (made in memory, each as many samples as the source), reads the
+        // teacher's foreground from the cache, and a stop request ends it after one step with
+        // a complete checkpoint.
         let error = run(&options, &mut |_, _| {}, &AtomicBool::new(false)).unwrap_err();
         assert!(error.to_string().contains("--force"), "{error}");
         let forced = TrainOptions {
             force: true,
+            des: 2,
             ..options.clone()
         };
         let summary = run(&forced, &mut |_, _| {}, &AtomicBool::new(true)).unwrap();
         let summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
         assert_eq!(summary["steps"], 1);
         assert_eq!(summary["stopped_early"], true);
+        assert_eq!(summary["files"][0]["foreground"], "cache", "{summary}");
+        assert_eq!(summary["des_variants"], 2, "{summary}");
+        assert_eq!(summary["samples"], 3 * 14, "{summary}");
         let config: serde_json::Value =
             serde_json::from_slice(&std::fs::read(options.out.join("config.json")).unwrap())
                 .unwrap();

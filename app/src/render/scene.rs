@@ -344,6 +344,27 @@ pub struct Gizmo {
     pub radius_m: f64,
 }
 
+/// Red of the policy's World chunk.
+pub const POLICY_WORLD_COLOR: [u8; 4] = [240, 60, 60, 255];
+/// Magenta of the policy's Ego chunk mapped into W by `C_t`.
+pub const POLICY_EGO_COLOR: [u8; 4] = [220, 70, 230, 255];
+/// Pink of the points `PriorSeg` calls foreground.
+pub const PRIOR_SEG_COLOR: [u8; 4] = [255, 140, 200, 255];
+
+/// A policy prediction to draw: both streams' chunks as end-effector poses in W, and the points
+/// `PriorSeg` marked foreground.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PolicyOverlay {
+    /// `C_t`, where both chunks start.
+    pub world_from_ee: Isometry3<f64>,
+    /// The World stream's poses `W_k` (already in W).
+    pub world: Vec<Isometry3<f64>>,
+    /// The Ego stream's poses mapped into W: `C_t B_k`.
+    pub ego_in_world: Vec<Isometry3<f64>>,
+    /// Points of the frame `PriorSeg` marked foreground (empty: not shown).
+    pub foreground: Vec<[f32; 3]>,
+}
+
 /// What the viewer adds to the overlay beyond the chunk.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct OverlayExtras<'a> {
@@ -351,6 +372,8 @@ pub struct OverlayExtras<'a> {
     pub reference: Option<&'a Episode>,
     /// The gizmo of the object being edited.
     pub gizmo: Option<&'a Gizmo>,
+    /// A policy prediction.
+    pub policy: Option<&'a PolicyOverlay>,
 }
 
 /// [`overlay`], plus the gizmo, and the ghosted original when `episode` is an edit of the
@@ -364,6 +387,27 @@ pub fn overlay_with_extras(
     extras: &OverlayExtras,
 ) -> Overlay {
     let mut out = overlay(episode, chunk, options);
+    if let Some(policy) = extras.policy {
+        for (poses, color) in [
+            (&policy.world, POLICY_WORLD_COLOR),
+            (&policy.ego_in_world, POLICY_EGO_COLOR),
+        ] {
+            let mut previous = policy.world_from_ee * Point3::origin();
+            for (k, pose) in poses.iter().enumerate() {
+                let here = pose * Point3::origin();
+                out.segment(previous, here, color);
+                previous = here;
+                if k + 1 == poses.len() {
+                    out.triad(pose, 0.03, Some(color));
+                }
+            }
+        }
+        out.ghosts
+            .extend(policy.foreground.iter().map(|&position| PointInstance {
+                position,
+                color: PRIOR_SEG_COLOR,
+            }));
+    }
     if let Some(gizmo) = extras.gizmo {
         let c = Point3::from(gizmo.centre);
         let [u, v] = gizmo.axes;

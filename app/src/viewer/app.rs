@@ -1,16 +1,17 @@
 //! The viewer UI (egui), composed of panels that each keep their own state: the top bar (open
-//! a file, the error panel), the control panel, the foreground (segmentation) panel and the
-//! Data-Efficient Strategy panel on the left, the timeline and the plots at the bottom, and the
-//! 3D view in the middle. [`ViewerApp::show`] draws everything into a `Ui`, so tests drive it
-//! through `egui_kittest` without a window, and the native runner ([`super::native`]) and the
-//! browser entry (`umr_web`) only start it. New panels (the policy, the robot link) take their
-//! place beside these.
+//! a file, the error panel), the control panel, the foreground (segmentation) panel, the
+//! Data-Efficient Strategy panel and the Policy panel on the left, the timeline and the plots at
+//! the bottom, and the 3D view in the middle. [`ViewerApp::show`] draws everything into a `Ui`,
+//! so tests drive it through `egui_kittest` without a window, and the native runner
+//! ([`super::native`]) and the browser entry (`umr_web`) only start it. The Policy panel sits under the DES panel; new
+//! panels (the robot link) take their place beside these.
 
 use super::controls_panel::ControlsPanel;
 use super::des_panel::DesPanel;
 use super::foreground_panel::ForegroundPanel;
 use super::inbox::FileInbox;
 use super::plots_panel::PlotsPanel;
+use super::policy_panel::{PolicyPanel, PolicyStatus};
 use super::segment_job::Runner;
 use super::state::ViewerState;
 use super::timeline_panel::TimelinePanel;
@@ -33,6 +34,7 @@ pub struct ViewerApp {
     des: DesPanel,
     timeline: TimelinePanel,
     plots: PlotsPanel,
+    policy: PolicyPanel,
     view: ViewPanel,
     inbox: FileInbox,
 }
@@ -48,7 +50,8 @@ impl ViewerApp {
             foreground: ForegroundPanel::default(),
             des: DesPanel::default(),
             timeline: TimelinePanel,
-            plots: PlotsPanel,
+            plots: PlotsPanel::default(),
+            policy: PolicyPanel::default(),
             view: ViewPanel::default(),
             inbox: FileInbox::default(),
         }
@@ -74,6 +77,29 @@ impl ViewerApp {
     /// The Data-Efficient Strategy panel and the state it edits, to drive it from outside.
     pub fn des_panel_mut(&mut self) -> (&mut DesPanel, &mut ViewerState) {
         (&mut self.des, &mut self.state)
+    }
+
+    /// The plots panel and the state it plots (the attachment residuals, for tests).
+    pub fn plots_panel_mut(&mut self) -> (&mut PlotsPanel, &ViewerState) {
+        (&mut self.plots, &self.state)
+    }
+
+    /// The Policy panel and the state it draws into, to drive it from outside (the page's test
+    /// hooks, the UI tests).
+    pub fn policy_panel_mut(&mut self) -> (&mut PolicyPanel, &mut ViewerState) {
+        (&mut self.policy, &mut self.state)
+    }
+
+    /// Why the Policy panel's checkpoint did not load, if it did not.
+    #[must_use]
+    pub fn policy_load_error(&self) -> Option<&str> {
+        self.policy.load_error()
+    }
+
+    /// The Policy panel's state.
+    #[must_use]
+    pub fn policy_status(&self) -> PolicyStatus {
+        self.policy.status()
     }
 
     /// The queue through which a page (or a test) hands files to this viewer; they are opened
@@ -130,6 +156,7 @@ impl ViewerApp {
     pub fn show(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
         self.handle_input(ui.ctx());
         self.foreground.poll(&mut self.state, ui.ctx());
+        self.policy.tick(&mut self.state);
         egui::Panel::top("umr_top").show(ui, |ui| self.top_bar.ui(&mut self.state, ui));
         egui::Panel::left("umr_controls")
             .default_size(LEFT_PANEL_WIDTH)
@@ -140,6 +167,8 @@ impl ViewerApp {
                     self.foreground.ui(&mut self.state, ui);
                     ui.separator();
                     self.des.ui(&mut self.state, ui);
+                    ui.separator();
+                    self.policy.ui(&mut self.state, ui);
                 });
             });
         egui::Panel::bottom("umr_timeline").show(ui, |ui| {

@@ -10,6 +10,8 @@ pub mod inbox;
 pub mod native;
 pub mod picking;
 pub mod plots_panel;
+pub mod policy_panel;
+pub mod policy_source;
 pub mod recent;
 pub mod segment_job;
 pub mod state;

@@ -27,7 +27,7 @@ use umr_core::geometry::{PoseDistance, UmrChunk};
 use crate::render::camera::OrbitCamera;
 use crate::render::offscreen::ViewFrame;
 use crate::render::scene::{
-    ColorMode, DEFAULT_FOREGROUND_RADIUS_M, DEFAULT_GHOST_KS, Gizmo, LayerColoring,
+    ColorMode, DEFAULT_FOREGROUND_RADIUS_M, DEFAULT_GHOST_KS, Gizmo, LayerColoring, PolicyOverlay,
 };
 
 /// How many recent files are remembered.
@@ -63,6 +63,7 @@ pub struct ViewerState {
     events: Vec<GripperEvent>,
     reference: Option<Arc<Episode>>,
     gizmo: Option<Gizmo>,
+    policy: Option<PolicyOverlay>,
     episode_revision: u64,
     cloud_revision: u64,
     overlay_revision: u64,
@@ -94,6 +95,7 @@ impl Default for ViewerState {
             events: Vec::new(),
             reference: None,
             gizmo: None,
+            policy: None,
             episode_revision: 0,
             cloud_revision: 0,
             overlay_revision: 0,
@@ -249,6 +251,20 @@ impl ViewerState {
         self.gizmo.as_ref()
     }
 
+    /// The policy prediction drawn over the current frame, if any.
+    #[must_use]
+    pub fn policy_overlay(&self) -> Option<&PolicyOverlay> {
+        self.policy.as_ref()
+    }
+
+    /// Draw a policy prediction (`None`: none).
+    pub fn set_policy_overlay(&mut self, policy: Option<PolicyOverlay>) {
+        if policy != self.policy {
+            self.policy = policy;
+            self.overlay_changed();
+        }
+    }
+
     /// Bumped whenever the open episode's content changes.
     #[must_use]
     pub fn episode_revision(&self) -> u64 {
@@ -316,6 +332,7 @@ impl ViewerState {
         self.recording_camera = self.has_recording_camera();
         self.reference = None;
         self.gizmo = None;
+        self.policy = None;
         self.recent.retain(|r| r != &source);
         self.recent.insert(0, source.clone());
         self.recent.truncate(RECENT_FILES);

@@ -126,6 +126,7 @@ impl View3d {
                     &OverlayExtras {
                         reference: state.reference().map(AsRef::as_ref),
                         gizmo: state.gizmo(),
+                        policy: state.policy_overlay(),
                     },
                 ),
             );

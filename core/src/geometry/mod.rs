@@ -5,6 +5,7 @@
 //! pose of a chunk. Frames are 0-based and a chunk at `t` covers `t+1 ..= t+H`.
 
 pub mod action10;
+pub mod attachment_residual;
 pub mod conjugation;
 pub mod ego_trajectory;
 pub mod horizon;

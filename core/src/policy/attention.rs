@@ -70,7 +70,11 @@ impl MultiHeadAttention {
                 .reshape((batch, 1, 1, length))?;
             scores = scores.broadcast_add(&bias)?;
         }
-        let weights = candle_nn::ops::softmax_last_dim(&scores)?;
+        // Softmax from differentiable operations (candle_nn's fused one is not relied on for
+        // gradients).
+        let shifted = scores.broadcast_sub(&scores.max_keepdim(candle_core::D::Minus1)?)?;
+        let exp = shifted.exp()?;
+        let weights = exp.broadcast_div(&exp.sum_keepdim(candle_core::D::Minus1)?)?;
         let mixed = weights
             .matmul(&v)?
             .transpose(1, 2)?

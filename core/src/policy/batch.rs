@@ -16,8 +16,8 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use super::config::PolicyConfig;
 use super::coupling::{Action10, Normalization};
 use super::model::{
-    BRIDGE_FEATURES, FlowTensors, ObservationTensors, POINT_FEATURES, StreamTokens, tau_features,
-    tensor,
+    BRIDGE_FEATURES, FlowTensors, ObservationTensors, POINT_FEATURES, STATE_FEATURES, StreamTokens,
+    tau_features, tensor,
 };
 use super::observation::{
     TokenGroups, farthest_point_sampling, token_groups, virtual_gripper_in_ee,
@@ -132,6 +132,19 @@ pub fn bag_of_words(instruction: &str, vocabulary: usize) -> Vec<f32> {
     counts
 }
 
+/// The robot state's features: the gripper, `C_t`'s translation in units of `unit_m`, and its
+/// rot6d.
+#[must_use]
+#[allow(clippy::cast_possible_truncation)]
+pub fn state_features(world_from_ee: &Pose, gripper: f64, unit_m: f64) -> [f32; STATE_FEATURES] {
+    let t = world_from_ee.translation.vector / unit_m;
+    let r6 = rot6d::encode(&world_from_ee.rotation.to_rotation_matrix());
+    [
+        gripper, t.x, t.y, t.z, r6[0], r6[1], r6[2], r6[3], r6[4], r6[5],
+    ]
+    .map(|v| v as f32)
+}
+
 /// 1 for a point of the virtual gripper, 0 for one of the cloud.
 fn gripper_flag(observation: &Observation, i: usize) -> f32 {
     if i >= observation.cloud_len() {
@@ -143,8 +156,9 @@ fn gripper_flag(observation: &Observation, i: usize) -> f32 {
 
 /// Append the features (neighbours relative to their centre, colour, flag), the centres and
 /// the mask of `count` tokens of `k` neighbours each; missing centres are zeros, masked out.
+/// Coordinates are in units of `unit_m`.
 fn write_tokens(
-    (coordinates, observation): (&[[f32; 3]], &Observation),
+    (coordinates, observation, unit_m): (&[[f32; 3]], &Observation, f32),
     (centres, neighbours): (&[usize], &[Vec<usize>]),
     (count, k): (usize, usize),
     [features, centre_out, mask]: [&mut Vec<f32>; 3],
@@ -160,27 +174,36 @@ fn write_tokens(
         for j in 0..k {
             let i = list[j.min(list.len().saturating_sub(1))];
             let p = coordinates[i];
-            features.extend([p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]]);
+            features.extend([
+                (p[0] - centre[0]) / unit_m,
+                (p[1] - centre[1]) / unit_m,
+                (p[2] - centre[2]) / unit_m,
+            ]);
             features.extend(observation.colors[i]);
             features.push(gripper_flag(observation, i));
         }
-        centre_out.extend(centre);
+        centre_out.extend(centre.map(|v| v / unit_m));
         mask.push(1.0);
     }
 }
 
-/// `PriorSeg`'s input (B, N, 7): every point of each observation in Ego coordinates, its
-/// colour and the gripper flag.
+/// `PriorSeg`'s input (B, N, 7): every point of each observation in Ego coordinates (in units
+/// of `unit_m`), its colour and the gripper flag.
 ///
 /// # Errors
 /// candle's, when the observations have different point counts.
-pub fn seg_points_tensor(observations: &[Observation], device: &Device) -> Result<Tensor> {
+#[allow(clippy::cast_possible_truncation)]
+pub fn seg_points_tensor(
+    observations: &[Observation],
+    unit_m: f64,
+    device: &Device,
+) -> Result<Tensor> {
     let n = observations.first().map_or(0, |o| o.points_world.len());
     let mut values = Vec::with_capacity(observations.len() * n * POINT_FEATURES);
     for observation in observations {
         let ego = points_in_ee(&observation.world_from_ee, &observation.points_world);
         for (i, p) in ego.iter().enumerate() {
-            values.extend(*p);
+            values.extend(p.map(|v| v / unit_m as f32));
             values.extend(observation.colors[i]);
             values.push(gripper_flag(observation, i));
         }
@@ -205,6 +228,7 @@ pub fn observation_tensors(
     // Per stream: fine features, centres, mask, coarse features, centres, mask.
     let mut parts: [[Vec<f32>; 6]; 2] = Default::default();
     let mut words = Vec::new();
+    let mut state = Vec::new();
     for (b, observation) in observations.iter().enumerate() {
         let n = observation.points_world.len();
         let mut is_foreground = vec![true; n];
@@ -229,7 +253,11 @@ pub fn observation_tensors(
         let ego = points_in_ee(&observation.world_from_ee, &observation.points_world);
         for (s, coordinates) in [&observation.points_world, &ego].into_iter().enumerate() {
             let [ff, fc, fm, cf, cc, cm] = &mut parts[s];
-            let points = (coordinates.as_slice(), observation);
+            let points = (
+                coordinates.as_slice(),
+                observation,
+                config.coordinate_unit_m() as f32,
+            );
             write_tokens(
                 points,
                 (&group.fine_centres, &group.fine_neighbours),
@@ -244,6 +272,11 @@ pub fn observation_tensors(
             );
         }
         words.extend(bag_of_words(&observation.instruction, config.vocabulary));
+        state.extend(state_features(
+            &observation.world_from_ee,
+            observation.gripper,
+            config.coordinate_unit_m(),
+        ));
         groups.push(group);
     }
 
@@ -279,8 +312,9 @@ pub fn observation_tensors(
     Ok((
         ObservationTensors {
             streams: [world?, ego?],
-            seg_points: seg_points_tensor(observations, device)?,
+            seg_points: seg_points_tensor(observations, config.coordinate_unit_m(), device)?,
             words: tensor(words, &[batch, config.vocabulary], device)?,
+            state: tensor(state, &[batch, STATE_FEATURES], device)?,
         },
         groups,
     ))
@@ -332,15 +366,17 @@ pub fn bridge_features(
 }
 
 /// The flow state of a batch: each sample's normalised `x_τ` per stream (index 0 World, 1 Ego),
-/// its pose `C_t` and τ; the bridges are computed from the denormalised `x_τ`.
+/// its pose `C_t` and τ; the bridges are computed from the denormalised `x_τ`, their
+/// translations in units of `unit_m`.
 ///
 /// # Errors
 /// candle's.
+#[allow(clippy::cast_possible_truncation)]
 pub fn flow_tensors(
     x: &[[Vec<Action10>; 2]],
-    world_from_ee: &[Pose],
-    tau: &[f64],
+    (world_from_ee, tau): (&[Pose], &[f64]),
     stats: &[Normalization; 2],
+    unit_m: f64,
     device: &Device,
 ) -> Result<FlowTensors> {
     let batch = x.len();
@@ -353,11 +389,12 @@ pub fn flow_tensors(
             let physical: Vec<Action10> =
                 sample[s].iter().map(|v| stats[s].denormalize(v)).collect();
             values[s].extend(sample[s].iter().flatten());
-            bridges[s].extend(
-                bridge_features(&world_from_ee[b], s, &physical)
-                    .iter()
-                    .flatten(),
-            );
+            for mut bridge in bridge_features(&world_from_ee[b], s, &physical) {
+                for v in &mut bridge[..3] {
+                    *v /= unit_m as f32;
+                }
+                bridges[s].extend(bridge);
+            }
         }
         taus.extend(tau_features(tau[b]));
     }

@@ -11,8 +11,9 @@ use candle_nn::ops::sigmoid;
 
 use super::batch::{Observation, flow_tensors, observation_tensors, pose_of, seg_points_tensor};
 use super::coupling::{Action10, Normalization, coupled_prior, phi};
-use super::flow_matching::{EULER_STEPS, euler_step, euler_times};
+use super::flow_matching::{EULER_STEPS, euler_step};
 use super::model::{Encoded, Policy};
+use super::observation::TokenGroups;
 use super::sampling::Sampler;
 use crate::geometry::se3::{rotation_distance_rad, translation_distance_m};
 
@@ -55,12 +56,25 @@ pub struct Prediction {
     pub consistency: ChunkDistance,
 }
 
+/// The state after one Euler step (or the prior, step 0), in physical units, for display.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlowState {
+    /// τ of the state.
+    pub tau: f64,
+    /// The chunks (index 0 World, 1 Ego).
+    pub physical: [Vec<Action10>; 2],
+    /// The bridge residual of the state.
+    pub residual: ChunkDistance,
+}
+
 /// One prediction in progress.
 pub struct Inference<'a> {
     policy: &'a Policy,
     stats: [Normalization; 2],
     observation: Observation,
     encoded: Encoded,
+    groups: TokenGroups,
+    logits: Vec<f32>,
     foreground: Vec<f32>,
     /// Normalised `x_τ`, index 0 World, 1 Ego.
     x: [Vec<Action10>; 2],
@@ -83,13 +97,19 @@ impl<'a> Inference<'a> {
         let device = Device::Cpu;
         let config = policy.config().clone();
         let mut sampler = Sampler::new(seed);
-        let seg_points = seg_points_tensor(std::slice::from_ref(&observation), &device)?;
+        let seg_points = seg_points_tensor(
+            std::slice::from_ref(&observation),
+            config.coordinate_unit_m(),
+            &device,
+        )?;
         let cloud = observation.cloud_len();
-        let foreground: Vec<f32> = sigmoid(&policy.prior_seg(&seg_points)?.narrow(1, 0, cloud)?)?
+        let logits = policy.prior_seg(&seg_points)?;
+        let foreground: Vec<f32> = sigmoid(&logits.narrow(1, 0, cloud)?)?
             .squeeze(0)?
             .to_vec1()?;
+        let logits: Vec<f32> = logits.squeeze(0)?.to_vec1()?;
         let mask = vec![foreground.iter().map(|p| *p >= 0.5).collect::<Vec<bool>>()];
-        let (observed, _) = observation_tensors(
+        let (observed, mut groups) = observation_tensors(
             std::slice::from_ref(&observation),
             &mask,
             &config,
@@ -111,12 +131,81 @@ impl<'a> Inference<'a> {
             stats,
             observation,
             encoded,
+            groups: groups.pop().unwrap_or_default(),
+            logits,
             foreground,
             x: [z_world, z_ego],
             step: 0,
             residuals: Vec::new(),
             device,
         })
+    }
+
+    /// The network's sizes.
+    #[must_use]
+    pub fn config(&self) -> &super::config::PolicyConfig {
+        self.policy.config()
+    }
+
+    /// The observation predicted for.
+    #[must_use]
+    pub fn observation(&self) -> &Observation {
+        &self.observation
+    }
+
+    /// The token centres and neighbours chosen (the fine ones among `PriorSeg`'s foreground).
+    #[must_use]
+    pub fn token_groups(&self) -> &TokenGroups {
+        &self.groups
+    }
+
+    /// `PriorSeg`'s logit for every point of the observation, the gripper's included.
+    #[must_use]
+    pub fn prior_seg_logits(&self) -> &[f32] {
+        &self.logits
+    }
+
+    /// `PriorSeg`'s foreground probability per cloud point.
+    #[must_use]
+    pub fn foreground(&self) -> &[f32] {
+        &self.foreground
+    }
+
+    /// The current state, normalised (index 0 World, 1 Ego).
+    #[must_use]
+    pub fn normalized(&self) -> &[Vec<Action10>; 2] {
+        &self.x
+    }
+
+    /// The streams' statistics.
+    #[must_use]
+    pub fn stats(&self) -> &[Normalization; 2] {
+        &self.stats
+    }
+
+    /// The network's velocities at the current state (normalised, index 0 World, 1 Ego),
+    /// without stepping.
+    ///
+    /// # Errors
+    /// candle's.
+    pub fn velocity(&self) -> Result<[Vec<Action10>; 2]> {
+        let flow = flow_tensors(
+            std::slice::from_ref(&self.x),
+            (&[self.observation.world_from_ee], &[self.tau()]),
+            &self.stats,
+            self.policy.config().coordinate_unit_m(),
+            &self.device,
+        )?;
+        let velocity = self.policy.velocity(&self.encoded, &flow)?;
+        let mut out: [Vec<Action10>; 2] = Default::default();
+        for (s, v) in velocity.iter().enumerate() {
+            let rows: Vec<Vec<f32>> = v.squeeze(0)?.to_vec2()?;
+            out[s] = rows
+                .iter()
+                .map(|r| std::array::from_fn(|d| r.get(d).copied().unwrap_or(0.0)))
+                .collect();
+        }
+        Ok(out)
     }
 
     /// Euler steps taken (of [`EULER_STEPS`]).
@@ -174,26 +263,36 @@ impl<'a> Inference<'a> {
         if self.step >= EULER_STEPS {
             return Ok(false);
         }
-        let tau = euler_times(EULER_STEPS)[self.step];
-        let flow = flow_tensors(
-            std::slice::from_ref(&self.x),
-            &[self.observation.world_from_ee],
-            &[tau],
-            &self.stats,
-            &self.device,
-        )?;
-        let velocity = self.policy.velocity(&self.encoded, &flow)?;
-        for (s, v) in velocity.iter().enumerate() {
-            let rows: Vec<Vec<f32>> = v.squeeze(0)?.to_vec2()?;
-            let rows: Vec<Action10> = rows
-                .iter()
-                .map(|r| std::array::from_fn(|d| r.get(d).copied().unwrap_or(0.0)))
-                .collect();
-            euler_step(&mut self.x[s], &rows, 1.0 / EULER_STEPS as f64);
+        let velocity = self.velocity()?;
+        for (x, v) in self.x.iter_mut().zip(&velocity) {
+            euler_step(x, v, 1.0 / EULER_STEPS as f64);
         }
         self.step += 1;
         self.residuals.push(self.bridge_residual());
         Ok(true)
+    }
+
+    /// The current state for display.
+    #[must_use]
+    pub fn state(&self) -> FlowState {
+        FlowState {
+            tau: self.tau(),
+            physical: self.physical(),
+            residual: self.bridge_residual(),
+        }
+    }
+
+    /// Take the remaining steps, keeping every state from the current one on (the prior first
+    /// when no step was taken yet), and return them with the prediction.
+    ///
+    /// # Errors
+    /// candle's.
+    pub fn finish_with_history(mut self) -> Result<(Vec<FlowState>, Prediction)> {
+        let mut states = vec![self.state()];
+        while self.step()? {
+            states.push(self.state());
+        }
+        Ok((states, self.finish()?))
     }
 
     /// Take the remaining steps and return the prediction.

@@ -33,5 +33,6 @@ pub mod observation;
 pub mod params;
 pub mod sampling;
 pub mod schedule;
+pub mod trace;
 pub mod train;
 pub mod transformer;

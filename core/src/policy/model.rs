@@ -13,13 +13,18 @@
 //! - **Point Action Expert**: one transformer over both streams' action tokens, both streams'
 //!   coarse tokens and the instruction token (a hashed bag of words), predicting both
 //!   velocities, H × 10 each (eq. 12).
+//! - **Conditioning shortcuts**: the robot state (the gripper and `C_t`) embedded once and given
+//!   to the expert as a context token, and, with each stream's mean fine token, added to every
+//!   action token of the stream. Without them the network learnt to ignore the observation
+//!   (the velocities of two frames' observations differed by 0.06 % of their size after
+//!   12,000 steps): attention alone did not carry it to the action tokens.
 
 use candle_core::{D, DType, Device, Result, Tensor};
-use candle_nn::{LayerNorm, Linear, Module as _};
+use candle_nn::{Linear, Module as _};
 
-use super::config::PolicyConfig;
+use super::config::{Activation, PolicyConfig};
 use super::params::Params;
-use super::transformer::{Block, layer_norm};
+use super::transformer::{Block, LayerNorm, layer_norm};
 use crate::geometry::action10::ACTION_DIM;
 
 /// Features of one point for the encoders and `PriorSeg`: xyz, rgb in [0, 1], gripper flag.
@@ -28,6 +33,9 @@ pub const POINT_FEATURES: usize = 7;
 pub const BRIDGE_FEATURES: usize = 9;
 /// Sinusoidal features of the flow time τ.
 pub const TAU_FEATURES: usize = 16;
+/// Features of the robot state: the gripper, then `C_t`'s translation (in the coordinate unit)
+/// and rot6d.
+pub const STATE_FEATURES: usize = 10;
 
 /// One stream's token inputs, batch-major.
 pub struct StreamTokens {
@@ -53,6 +61,8 @@ pub struct ObservationTensors {
     pub seg_points: Tensor,
     /// (B, V): the instruction's hashed bag of words, rows summing to 1 (or 0).
     pub words: Tensor,
+    /// (B, 10): the robot state ([`STATE_FEATURES`]).
+    pub state: Tensor,
 }
 
 /// The flow state of one Euler step or one training sample.
@@ -73,29 +83,34 @@ pub struct Encoded {
     /// (B, 2C + 1, d): both coarse token sets and the instruction token, type-embedded.
     context: Tensor,
     context_mask: Tensor,
+    /// (B, 1, d) per stream: the state embedding plus the stream's pooled fine tokens, added to
+    /// every action token of the stream.
+    conditioning: [Tensor; 2],
 }
 
 struct PointMlp {
     first: Linear,
     second: Linear,
+    activation: Activation,
 }
 
 impl PointMlp {
     fn new(
         params: &mut Params,
         name: &str,
-        input: usize,
-        hidden: usize,
-        output: usize,
+        (input, hidden, output): (usize, usize, usize),
+        activation: Activation,
     ) -> Result<Self> {
         Ok(Self {
             first: params.linear(&format!("{name}.0"), input, hidden)?,
             second: params.linear(&format!("{name}.1"), hidden, output)?,
+            activation,
         })
     }
 
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        self.second.forward(&self.first.forward(x)?.gelu()?)
+        self.second
+            .forward(&self.activation.apply(&self.first.forward(x)?)?)
     }
 }
 
@@ -110,16 +125,14 @@ impl GroupEncoder {
             points: PointMlp::new(
                 params,
                 &format!("{name}.points"),
-                POINT_FEATURES,
-                config.point_width,
-                config.width,
+                (POINT_FEATURES, config.point_width, config.width),
+                config.activation,
             )?,
             centre: PointMlp::new(
                 params,
                 &format!("{name}.centre"),
-                3,
-                config.point_width,
-                config.width,
+                (3, config.point_width, config.width),
+                config.activation,
             )?,
         })
     }
@@ -151,6 +164,7 @@ pub struct Policy {
     adapters: [Adapter; 2],
     tau: PointMlp,
     words: Tensor,
+    state: Linear,
     types: Tensor,
     expert: Vec<Block>,
     final_norm: LayerNorm,
@@ -176,7 +190,14 @@ impl Policy {
                 coarse: GroupEncoder::new(params, &format!("{stream}.coarse"), config)?,
             });
             let blocks = (0..config.adapter_layers)
-                .map(|i| Block::new(params, &format!("{stream}.adapter.{i}"), d, config.heads))
+                .map(|i| {
+                    Block::new(
+                        params,
+                        &format!("{stream}.adapter.{i}"),
+                        (d, config.heads),
+                        config.activation,
+                    )
+                })
                 .collect::<Result<Vec<_>>>()?;
             adapters.push(Adapter {
                 action: params.linear(&format!("{stream}.action"), ACTION_DIM, d)?,
@@ -196,16 +217,29 @@ impl Policy {
             .try_into()
             .map_err(|_| candle_core::Error::Msg("two stream adapters".into()))?;
         let expert = (0..config.expert_layers)
-            .map(|i| Block::new(params, &format!("expert.{i}"), d, config.heads))
+            .map(|i| {
+                Block::new(
+                    params,
+                    &format!("expert.{i}"),
+                    (d, config.heads),
+                    config.activation,
+                )
+            })
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
-            seg_points: PointMlp::new(params, "prior_seg.points", POINT_FEATURES, pw, pw)?,
-            seg_head: PointMlp::new(params, "prior_seg.head", 2 * pw, pw, 1)?,
+            seg_points: PointMlp::new(
+                params,
+                "prior_seg.points",
+                (POINT_FEATURES, pw, pw),
+                config.activation,
+            )?,
+            seg_head: PointMlp::new(params, "prior_seg.head", (2 * pw, pw, 1), config.activation)?,
             encoders: [world_encoder, ego_encoder],
             adapters: [world_adapter, ego_adapter],
-            tau: PointMlp::new(params, "tau", TAU_FEATURES, d, d)?,
+            tau: PointMlp::new(params, "tau", (TAU_FEATURES, d, d), config.activation)?,
             words: params.normal("instruction.words", &[config.vocabulary, d], 0.02)?,
-            types: params.normal("expert.types", &[5, d], 0.02)?,
+            state: params.linear("state", STATE_FEATURES, d)?,
+            types: params.normal("expert.types", &[6, d], 0.02)?,
             expert,
             final_norm: layer_norm(params, "expert.norm", d)?,
             heads: [
@@ -228,7 +262,10 @@ impl Policy {
     /// # Errors
     /// candle's, for inputs of the wrong shape.
     pub fn prior_seg(&self, seg_points: &Tensor) -> Result<Tensor> {
-        let per_point = self.seg_points.forward(seg_points)?.gelu()?;
+        let per_point = self
+            .config
+            .activation
+            .apply(&self.seg_points.forward(seg_points)?)?;
         let (_, n, _) = per_point.dims3()?;
         let global = per_point.max_keepdim(1)?.repeat((1, n, 1))?;
         self.seg_head
@@ -270,11 +307,23 @@ impl Policy {
             .unsqueeze(1)?
             .broadcast_add(&self.type_embedding(4)?)?;
         context.push(instruction);
-        context_mask.push(Tensor::ones(
-            (batch, 1),
-            DType::F32,
-            observation.words.device(),
-        )?);
+        let one = Tensor::ones((batch, 1), DType::F32, observation.words.device())?;
+        context_mask.push(one.clone());
+        let state = self.state.forward(&observation.state)?.unsqueeze(1)?;
+        context.push(state.broadcast_add(&self.type_embedding(5)?)?);
+        context_mask.push(one);
+        // Each stream's scene summary: the mean of its real fine tokens.
+        let mut pooled = Vec::new();
+        for (tokens, mask) in fine.iter().zip(&fine_mask) {
+            let mask = mask.unsqueeze(2)?;
+            let count = mask.sum_keepdim(1)?.clamp(1.0, f64::INFINITY)?;
+            pooled.push(
+                tokens
+                    .broadcast_mul(&mask)?
+                    .sum_keepdim(1)?
+                    .broadcast_div(&count)?,
+            );
+        }
         let [fine_world, fine_ego]: [Tensor; 2] = fine
             .try_into()
             .map_err(|_| candle_core::Error::Msg("two streams".into()))?;
@@ -286,6 +335,10 @@ impl Policy {
             fine_mask: [mask_world, mask_ego],
             context: Tensor::cat(&context, 1)?,
             context_mask: Tensor::cat(&context_mask, 1)?,
+            conditioning: [
+                pooled[0].broadcast_add(&state)?,
+                pooled[1].broadcast_add(&state)?,
+            ],
         })
     }
 
@@ -304,6 +357,7 @@ impl Policy {
                 .forward(&flow.x[s])?
                 .add(&adapter.bridge.forward(&flow.bridges[s])?)?
                 .broadcast_add(&tau)?
+                .broadcast_add(&encoded.conditioning[s])?
                 .broadcast_add(&adapter.position.unsqueeze(0)?)?;
             let batch = tokens.dim(0)?;
             let mut sequence = Tensor::cat(&[&tokens, &encoded.fine[s]], 1)?;
@@ -337,10 +391,11 @@ impl Policy {
             sequence = block.forward(&sequence, Some(&mask))?;
         }
         let sequence = self.final_norm.forward(&sequence)?;
-        Ok([
+        let out = [
             self.heads[0].forward(&sequence.narrow(1, 0, horizon)?)?,
             self.heads[1].forward(&sequence.narrow(1, horizon, horizon)?)?,
-        ])
+        ];
+        Ok(out)
     }
 }
 

@@ -101,7 +101,7 @@ pub fn virtual_gripper_in_ee(count: usize, gripper: f64) -> Vec<[f32; 3]> {
 
 /// The token centres and groups of one stream's cloud (indices into the observation's points,
 /// which are the subsampled cloud followed by the gripper points).
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct TokenGroups {
     /// Fine centres (foreground and gripper), at most the configured number.
     pub fine_centres: Vec<usize>,

@@ -243,7 +243,13 @@ impl Trainer {
             taus.push(tau);
             poses.push(pose);
         }
-        let flow = flow_tensors(&x, &poses, &taus, &self.stats, &device)?;
+        let flow = flow_tensors(
+            &x,
+            (&poses, &taus),
+            &self.stats,
+            config.coordinate_unit_m(),
+            &device,
+        )?;
         let encoded = self.policy.encode(&observed)?;
         let predicted = self.policy.velocity(&encoded, &flow)?;
         let shape = [batch.len(), config.horizon, 10];
@@ -341,6 +347,34 @@ mod tests {
     }
 
     #[test]
+    fn every_parameter_learns() {
+        // A gradient must reach every weight: a layer whose backward pass stops the gradient
+        // leaves everything before it at its initial weights while the loss still falls
+        // (the heads alone learn), which no loss curve shows.
+        let config = PolicyConfig::tiny();
+        let batch: Vec<TrainingSample> =
+            [30, 90, 150].iter().map(|&t| sample(&config, t)).collect();
+        let stats = stream_statistics(&batch).unwrap();
+        let mut trainer = Trainer::new(&config, TrainingConfig::for_steps(10), stats, 3).unwrap();
+        let (total, _) = trainer.loss(&batch).unwrap();
+        let grads = total.backward().unwrap();
+        for (name, tensor) in trainer.params.named_tensors() {
+            let norm = grads.get(&tensor).map(|g| {
+                g.sqr()
+                    .unwrap()
+                    .sum_all()
+                    .unwrap()
+                    .to_scalar::<f32>()
+                    .unwrap()
+            });
+            assert!(
+                norm.is_some_and(|n| n > 0.0),
+                "no gradient reaches `{name}`: {norm:?}"
+            );
+        }
+    }
+
+    #[test]
     fn the_stable_cross_entropy_stays_finite_where_the_naive_one_does_not() {
         let logits = Tensor::new(&[[200f32, -200.0, 0.0]], &Device::Cpu).unwrap();
         let targets = Tensor::new(&[[1f32, 1.0, 0.0]], &Device::Cpu).unwrap();
@@ -404,15 +438,16 @@ mod tests {
             .unwrap();
         let error = chunk_distance(&prediction.ego, &one.targets.ego);
         // Trained on the one chunk, the flow lands near it from a prior spread over the whole
-        // episode's motions (5.6 cm off untrained, 1.3 cm after these 600 steps here).
-        assert!(error.translation_m < 0.02, "{error:?}");
+        // episode's motions (measured: 7.1 cm off untrained, 2.0 mm after these 600 steps; with
+        // the gradient stopped at the last layer norm, as candle_nn's fused one did, 1.4 cm).
+        assert!(error.translation_m < 0.005, "{error:?}");
         assert!(
-            untrained.translation_m > 3.0 * error.translation_m,
+            untrained.translation_m > 10.0 * error.translation_m,
             "{untrained:?} {error:?}"
         );
         assert_eq!(prediction.bridge_residuals.len(), 10);
         assert!(
-            prediction.consistency.translation_m < 0.02,
+            prediction.consistency.translation_m < 0.01,
             "{:?}",
             prediction.consistency
         );
