@@ -14,6 +14,7 @@
 use egui_plot::{Legend, Line, Plot, PlotPoints};
 use umr_core::policy::batch::{Observation, pose_of};
 use umr_core::policy::chunk_targets::chunk_targets;
+use umr_core::policy::evaluation::mean_translation_error_m;
 use umr_core::policy::flow_matching::EULER_STEPS;
 use umr_core::policy::infer::{ChunkDistance, FlowState, Inference, Prediction};
 
@@ -159,7 +160,7 @@ impl PolicyPanel {
                     config.horizon,
                 )
                 .ok()
-                .map(|targets| {
+                .and_then(|targets| {
                     mean_translation_error_m(&prediction.ego, &targets.ego, &targets.mask)
                 });
                 self.shown = Some(Shown {
@@ -404,25 +405,4 @@ fn readout(shown: &Shown, ui: &mut egui::Ui) {
             ));
             plot.vline(egui_plot::VLine::new("shown", shown.step as f64));
         });
-}
-
-/// Mean over the valid k of the translation distance between two physical chunks (m).
-fn mean_translation_error_m(
-    predicted: &[umr_core::policy::coupling::Action10],
-    target: &[umr_core::policy::coupling::Action10],
-    mask: &[bool],
-) -> f64 {
-    let (sum, count) = predicted
-        .iter()
-        .zip(target)
-        .zip(mask)
-        .filter(|(_, valid)| **valid)
-        .fold((0.0, 0usize), |(sum, count), ((p, t), _)| {
-            let d = (0..3)
-                .map(|i| f64::from(p[i] - t[i]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            (sum + d, count + 1)
-        });
-    if count == 0 { 0.0 } else { sum / count as f64 }
 }

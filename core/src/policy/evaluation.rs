@@ -8,7 +8,7 @@ use candle_core::Result;
 
 use super::batch::{Observation, pose_of};
 use super::chunk_targets::chunk_targets;
-use super::coupling::Normalization;
+use super::coupling::{Action10, Normalization};
 use super::infer::Inference;
 use super::model::Policy;
 use crate::episode::Episode;
@@ -35,6 +35,29 @@ pub struct PolicyScores {
     pub prior_seg_iou_teacher: Option<f64>,
     /// `PriorSeg` against the labelled manipulated object, pooled.
     pub prior_seg_iou_labels: Option<f64>,
+}
+
+/// The distance (m) between two physical 10-vectors' translations.
+#[must_use]
+pub fn translation_error_m(p: &Action10, q: &Action10) -> f64 {
+    f64::from((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+}
+
+/// The mean over the steps `mask` keeps of [`translation_error_m`]; `None` when it keeps none.
+#[must_use]
+pub fn mean_translation_error_m(
+    predicted: &[Action10],
+    target: &[Action10],
+    mask: &[bool],
+) -> Option<f64> {
+    let errors: Vec<f64> = predicted
+        .iter()
+        .zip(target)
+        .zip(mask)
+        .filter(|(_, keep)| **keep)
+        .map(|((p, q), _)| translation_error_m(p, q))
+        .collect();
+    (!errors.is_empty()).then(|| errors.iter().sum::<f64>() / errors.len() as f64)
 }
 
 fn iou([both, either]: [usize; 2]) -> Option<f64> {
@@ -79,10 +102,7 @@ pub fn evaluate_policy(
         let Some(&last) = valid.last() else {
             continue;
         };
-        let distance = |k: usize| {
-            let (p, q) = (prediction.ego[k], targets.ego[k]);
-            f64::from((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
-        };
+        let distance = |k: usize| translation_error_m(&prediction.ego[k], &targets.ego[k]);
         scores.frames += 1;
         scores.translation_error_m +=
             valid.iter().map(|&k| distance(k)).sum::<f64>() / valid.len() as f64;
