@@ -40,6 +40,13 @@ pub enum AppError {
         /// The input it resolves to.
         input: String,
     },
+    /// The robot link's server could not start.
+    #[cfg(not(target_arch = "wasm32"))]
+    #[error(transparent)]
+    RobotServer(#[from] crate::robot_server::ServerError),
+    /// The robot link refused, dropped or could not reach the robot.
+    #[error("{0}")]
+    RobotLink(String),
     /// A command-line value is invalid.
     #[error("{0}")]
     InvalidArgument(String),
@@ -61,4 +68,10 @@ pub enum AppError {
     /// JSON serialisation failed.
     #[error("cannot serialise JSON: {0}")]
     Json(#[from] serde_json::Error),
+}
+
+impl From<crate::robot_link::client::LinkError> for AppError {
+    fn from(error: crate::robot_link::client::LinkError) -> Self {
+        Self::RobotLink(error.to_string())
+    }
 }

@@ -11,6 +11,9 @@ pub mod error;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod progress;
 pub mod render;
+pub mod robot_link;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod robot_server;
 pub mod sample;
 pub mod viewer;
 

@@ -69,6 +69,14 @@ fn run(cli: Cli) -> Result<String> {
         }
         Some(Command::Infer(args)) => commands::infer::run(&args.try_into()?)?,
         Some(Command::Eval(args)) => commands::eval::run(&args.try_into()?)?,
+        Some(Command::Robot(args)) => {
+            let stop = umr_app::cli::stop_on_ctrl_c();
+            commands::robot::run(args.try_into()?, &stop, &mut |line| eprintln!("{line}"))?
+        }
+        Some(Command::Replay(args)) => {
+            let stop = umr_app::cli::stop_on_ctrl_c();
+            commands::replay::run(&args.try_into()?, &stop)?
+        }
     })
 }
 

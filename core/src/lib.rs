@@ -27,6 +27,7 @@ pub mod fs;
 pub mod geometry;
 pub mod policy;
 pub mod rng;
+pub mod robot;
 pub mod segmentation;
 
 pub use error::{ConfigError, EpisodeError, EpisodeErrorKind, GeometryError};

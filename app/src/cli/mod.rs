@@ -10,6 +10,7 @@ mod augment_args;
 mod convert_args;
 mod policy_args;
 mod render_args;
+mod robot_args;
 mod segment_args;
 mod values;
 
@@ -25,6 +26,7 @@ pub use augment_args::AugmentArgs;
 pub use convert_args::ConvertArgs;
 pub use policy_args::{EvalArgs, InferArgs, PolicySize, TrainArgs};
 pub use render_args::{RenderArgs, parse_ghosts, parse_size};
+pub use robot_args::{ReplayArgs, RobotArgs, parse_workspace};
 pub use segment_args::SegmentArgs;
 pub use values::{CameraArg, ColorArg, CompressionArg, ViewArg};
 
@@ -63,6 +65,11 @@ pub enum Command {
     Infer(InferArgs),
     /// Score a trained policy against demonstrations' own chunks.
     Eval(EvalArgs),
+    /// Serve the robot link (rosbridge v2 over WebSocket) with the safety gate and a built-in
+    /// simulated robot.
+    Robot(RobotArgs),
+    /// Preview a demonstration's motion on a connected robot; execute it with --confirm.
+    Replay(ReplayArgs),
 }
 
 /// Arguments of `umr view`.

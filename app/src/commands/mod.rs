@@ -10,6 +10,8 @@ pub mod infer;
 pub mod info;
 pub mod output_guard;
 pub mod render;
+pub mod replay;
+pub mod robot;
 pub mod segment;
 pub mod teacher_cache;
 pub mod train;

@@ -1,0 +1,484 @@
+//! The robot link end to end: `umr robot`'s server on a free loopback port, driven by the app's
+//! own client (`umr replay`), by a raw WebSocket client for the faults, and by roslibpy (in the
+//! venv, `--ignored`).
+
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::float_cmp,
+    clippy::needless_pass_by_value
+)]
+
+use std::net::TcpStream;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use serde_json::{Value, json};
+use tungstenite::stream::MaybeTlsStream;
+use tungstenite::{Message, WebSocket};
+use umr_app::commands::replay::{self, ReplayOptions};
+use umr_app::robot_server::{RobotServer, ServerConfig};
+use umr_core::geometry::Pose;
+use umr_core::robot::messages::{EePoint, EeTrajectoryMsg, Header, Stamp};
+use umr_core::robot::topics;
+
+fn server(config: ServerConfig) -> RobotServer {
+    RobotServer::start(ServerConfig {
+        listen: "127.0.0.1:0".parse().unwrap(),
+        ..config
+    })
+    .unwrap()
+}
+
+fn sim_pose(server: &RobotServer) -> Pose {
+    server.with_hub(|h| h.sim().unwrap().base_from_ee())
+}
+
+fn sample() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/sample_lift.npz")
+}
+
+/// A blocking rosbridge client for the tests.
+struct Raw {
+    ws: WebSocket<MaybeTlsStream<TcpStream>>,
+    seen: Vec<Value>,
+}
+
+impl Raw {
+    fn connect(url: &str) -> Self {
+        let (mut ws, _) = tungstenite::connect(url).unwrap();
+        if let MaybeTlsStream::Plain(s) = ws.get_mut() {
+            s.set_read_timeout(Some(Duration::from_millis(5))).unwrap();
+        }
+        Self {
+            ws,
+            seen: Vec::new(),
+        }
+    }
+
+    fn send(&mut self, v: &Value) {
+        self.send_text(&v.to_string());
+    }
+
+    fn send_text(&mut self, text: &str) {
+        self.ws.send(Message::text(text)).unwrap();
+    }
+
+    /// Read until `pred` matches a message or `timeout` passes; `None` also when closed.
+    fn wait(&mut self, timeout: Duration, pred: impl Fn(&Value) -> bool) -> Option<Value> {
+        let start = Instant::now();
+        while start.elapsed() < timeout {
+            match self.ws.read() {
+                Ok(Message::Text(t)) => {
+                    let v: Value = serde_json::from_str(t.as_str()).unwrap();
+                    self.seen.push(v.clone());
+                    if pred(&v) {
+                        return Some(v);
+                    }
+                }
+                Ok(_) => {}
+                Err(tungstenite::Error::Io(e))
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                    ) => {}
+                Err(_) => return None,
+            }
+        }
+        None
+    }
+
+    fn status_containing(&mut self, needle: &str) -> Option<String> {
+        let needle = needle.to_owned();
+        self.wait(Duration::from_secs(3), |v| {
+            v["op"] == "status" && v["msg"].as_str().is_some_and(|m| m.contains(&needle))
+        })
+        .map(|v| v["msg"].as_str().unwrap_or_default().to_owned())
+    }
+
+    fn call(&mut self, service: &str, args: Value) -> Value {
+        let id = format!("call_{service}");
+        self.send(&json!({"op": "call_service", "service": service, "args": args, "id": id}));
+        self.wait(Duration::from_secs(3), |v| {
+            v["op"] == "service_response" && v["id"] == id.as_str()
+        })
+        .unwrap_or_else(|| panic!("no answer from {service}"))
+    }
+
+    fn beat(&mut self) {
+        self.send(&json!({"op": "publish", "topic": topics::HEARTBEAT, "msg": {"data": 1}}));
+    }
+
+    fn publish(&mut self, topic: &str, msg: Value) {
+        self.send(&json!({"op": "publish", "topic": topic, "msg": msg}));
+    }
+
+    /// Whether the connection is still answered.
+    fn alive(&mut self) -> bool {
+        self.send(&json!({"op": "call_service", "service": topics::GET_TIME, "id": "alive"}));
+        self.wait(Duration::from_secs(3), |v| v["id"] == "alive")
+            .is_some()
+    }
+}
+
+/// A trajectory from `start`: `points` steps of `step_m` along x, `dt_s` apart.
+fn line(start: &Pose, points: usize, step_m: f64, dt_s: f64) -> Value {
+    EeTrajectoryMsg {
+        header: Header {
+            stamp: Stamp { seconds: 0.0 },
+            frame_id: "base".into(),
+        },
+        points: (0..=points)
+            .map(|i| EePoint {
+                time_s: dt_s * i as f64,
+                pose: Pose::translation(step_m * i as f64, 0.0, 0.0) * start,
+            })
+            .collect(),
+    }
+    .to_json()
+}
+
+fn distance_m(a: &Pose, b: &Pose) -> f64 {
+    (a.translation.vector - b.translation.vector).norm()
+}
+
+#[test]
+fn the_app_client_previews_then_executes_the_sample_re_anchored_at_the_robot() {
+    let server = server(ServerConfig::default());
+    let start = sim_pose(&server);
+    let options = ReplayOptions {
+        file: sample(),
+        url: server.url(),
+        from: 0,
+        steps: Some(10),
+        time_scale: 4.0,
+        confirm: false,
+        token: None,
+        timeout: Duration::from_secs(5),
+        json: true,
+    };
+    let stop = AtomicBool::new(false);
+    let preview: Value = serde_json::from_str(&replay::run(&options, &stop).unwrap()).unwrap();
+    assert_eq!(preview["executed"], false);
+    assert_eq!(preview["verdict"], "ok");
+    assert_eq!(preview["points"], 11);
+    assert_eq!(sim_pose(&server), start, "a preview moves nothing");
+
+    let done: Value = serde_json::from_str(
+        &replay::run(
+            &ReplayOptions {
+                confirm: true,
+                ..options.clone()
+            },
+            &stop,
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(done["executed"], true);
+    assert!(done["end_error_m"].as_f64().unwrap() < 1e-3, "{done}");
+    let end = sim_pose(&server);
+    let planned: Vec<f64> = done["end_position_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(
+        (end.translation.vector - nalgebra::Vector3::new(planned[0], planned[1], planned[2]))
+            .norm()
+            < 1e-3
+    );
+    assert!(distance_m(&end, &start) > 0.01, "the robot moved");
+    assert!(
+        !server.with_hub(|h| h.gate().armed()),
+        "replay disarms at the end"
+    );
+
+    // Too fast at the demonstration's own speed: refused locally, nothing sent.
+    let err = replay::run(
+        &ReplayOptions {
+            confirm: true,
+            time_scale: 1.0,
+            steps: None,
+            ..options
+        },
+        &stop,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("exceeds the limit"), "{err}");
+    assert_eq!(sim_pose(&server), end);
+}
+
+#[test]
+fn refused_commands_name_the_field_or_limit_and_move_nothing() {
+    let server = server(ServerConfig::default());
+    let start = sim_pose(&server);
+    let mut c = Raw::connect(&server.url());
+    c.beat();
+    c.publish(topics::EE_TRAJECTORY, line(&start, 10, 0.001, 0.1));
+    assert!(
+        c.status_containing("disarmed").is_some(),
+        "disarmed at start"
+    );
+    assert_eq!(
+        c.call(topics::ARM, json!({"data": true}))["values"]["success"],
+        true
+    );
+
+    let cases: [(String, &str); 6] = [
+        (r#"{"op": "publish", "topic": "/umr/ee_trajectory", "msg": {"#.into(), "malformed JSON"),
+        (
+            json!({"op": "publish", "topic": topics::EE_TRAJECTORY, "msg": line(&start, 10, 0.001, 0.1)})
+                .to_string()
+                .replacen("\"x\":0.45,", "\"x\":NaN,", 1),
+            "msg.points[0].transforms[0].translation.x: is NaN",
+        ),
+        (
+            json!({"op": "publish", "topic": topics::EE_TRAJECTORY, "msg": line(&(Pose::translation(0.02, 0.0, 0.0) * start), 10, 0.001, 0.1)})
+                .to_string(),
+            "point 0 is 0.0200 m",
+        ),
+        (
+            json!({"op": "publish", "topic": topics::EE_TRAJECTORY, "msg": line(&start, 10, 0.05, 0.1)}).to_string(),
+            "point 1 (t = 0.100 s): speed 0.5000 m/s exceeds the limit 0.25 m/s",
+        ),
+        (r#"{"op": "fragment", "id": "f1", "data": "{", "num": 0, "total": 2}"#.into(), "fragments are not supported"),
+        (r#"{"op": "subscribe", "topic": "/umr/ee_state", "compression": "cbor"}"#.into(), "only \"none\" is supported"),
+    ];
+    for (text, expected) in cases {
+        c.beat();
+        c.send_text(&text);
+        let got = c.status_containing(expected);
+        assert!(
+            got.is_some(),
+            "no status containing {expected:?} for {text}; saw {:?}",
+            c.seen.iter().rev().take(3).collect::<Vec<_>>()
+        );
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(sim_pose(&server), start, "nothing refused moved the robot");
+    assert!(c.alive(), "bad messages do not cost the connection");
+    assert!(server.stats().refused >= 4);
+}
+
+#[test]
+fn e_stop_halts_motion_and_latches_until_cleared() {
+    let server = server(ServerConfig::default());
+    let start = sim_pose(&server);
+    let mut c = Raw::connect(&server.url());
+    c.call(topics::ARM, json!({"data": true}));
+    c.beat();
+    c.publish(topics::EE_TRAJECTORY, line(&start, 40, 0.002, 0.05));
+    for _ in 0..6 {
+        std::thread::sleep(Duration::from_millis(40));
+        c.beat();
+    }
+    let answer = c.call(topics::ESTOP, json!({}));
+    assert_eq!(answer["values"]["success"], true);
+    let halted = sim_pose(&server);
+    assert!(distance_m(&halted, &start) > 0.005, "it was moving");
+    for _ in 0..5 {
+        std::thread::sleep(Duration::from_millis(40));
+        c.beat();
+    }
+    assert_eq!(sim_pose(&server), halted, "no motion after the e-stop");
+    assert_eq!(
+        c.call(topics::ARM, json!({"data": true}))["values"]["success"],
+        false,
+        "latched"
+    );
+    c.call(topics::CLEAR_ESTOP, json!({}));
+    assert!(
+        !server.with_hub(|h| h.gate().armed()),
+        "clearing leaves the robot disarmed"
+    );
+    assert_eq!(
+        c.call(topics::ARM, json!({"data": true}))["values"]["success"],
+        true
+    );
+}
+
+#[test]
+fn a_stopped_heartbeat_or_a_cut_connection_makes_the_robot_hold() {
+    let server = server(ServerConfig::default());
+    for cut_connection in [false, true] {
+        let mut c = Raw::connect(&server.url());
+        c.call(topics::ARM, json!({"data": true}));
+        let start = sim_pose(&server);
+        c.beat();
+        c.publish(topics::EE_TRAJECTORY, line(&start, 40, 0.002, 0.05));
+        for _ in 0..5 {
+            std::thread::sleep(Duration::from_millis(40));
+            c.beat();
+        }
+        let stops_before = server.stats().stops;
+        let last_beat = Instant::now();
+        if cut_connection {
+            drop(c);
+        }
+        let mut held_after = None;
+        while last_beat.elapsed() < Duration::from_secs(1) {
+            if server.stats().stops > stops_before {
+                held_after = Some(last_beat.elapsed());
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        let held_after = held_after.expect("the motion was stopped");
+        let held = sim_pose(&server);
+        assert!(distance_m(&held, &start) > 0.003, "it was moving");
+        std::thread::sleep(Duration::from_millis(200));
+        assert_eq!(sim_pose(&server), held, "the robot holds");
+        println!(
+            "cut connection {cut_connection}: stopped {} ms after the last heartbeat",
+            held_after.as_millis()
+        );
+    }
+}
+
+#[test]
+fn a_wrong_or_missing_token_is_refused_and_disconnected() {
+    let server = server(ServerConfig {
+        token: Some("s3cret".into()),
+        ..ServerConfig::default()
+    });
+    let mut none = Raw::connect(&server.url());
+    none.send(&json!({"op": "subscribe", "topic": topics::EE_STATE}));
+    assert!(none.status_containing("authenticate first").is_some());
+    assert!(
+        none.wait(Duration::from_millis(500), |v| v["op"] == "publish")
+            .is_none(),
+        "nothing is sent to it"
+    );
+
+    let mut wrong = Raw::connect(&server.url());
+    wrong.send(&json!({"op": "auth", "mac": "guess"}));
+    assert!(wrong.status_containing("wrong token").is_some());
+    assert!(!wrong.alive(), "closed after a wrong token");
+
+    let mut right = Raw::connect(&server.url());
+    right.send(&json!({"op": "auth", "mac": "s3cret"}));
+    right.send(&json!({"op": "subscribe", "topic": topics::EE_STATE}));
+    assert!(
+        right
+            .wait(Duration::from_secs(2), |v| v["topic"] == topics::EE_STATE)
+            .is_some()
+    );
+}
+
+#[test]
+fn a_slow_consumer_costs_its_queue_length_and_keeps_the_newest() {
+    let server = server(ServerConfig {
+        simulate: false,
+        ..ServerConfig::default()
+    });
+    let mut slow = Raw::connect(&server.url());
+    slow.send(&json!({"op": "subscribe", "topic": "/bulk", "type": "std_msgs/msg/String", "queue_length": 5}));
+    std::thread::sleep(Duration::from_millis(100));
+    let mut fast = Raw::connect(&server.url());
+    fast.send(&json!({"op": "advertise", "topic": "/bulk", "type": "std_msgs/msg/String"}));
+    let payload = "x".repeat(64 * 1024);
+    let total = 600;
+    for i in 0..total {
+        fast.send(
+            &json!({"op": "publish", "topic": "/bulk", "msg": {"data": format!("{i} {payload}")}}),
+        );
+    }
+    assert!(fast.alive());
+    let dropped = server.stats().dropped;
+    assert!(
+        dropped > 0,
+        "a consumer that does not read loses messages, not the server's memory"
+    );
+    let mut received = Vec::new();
+    while let Some(v) = slow.wait(Duration::from_millis(500), |v| v["topic"] == "/bulk") {
+        let data = v["msg"]["data"].as_str().unwrap();
+        received.push(data.split(' ').next().unwrap().parse::<u64>().unwrap());
+    }
+    assert_eq!(received.last(), Some(&(total - 1)), "the newest is kept");
+    assert!(received.windows(2).all(|w| w[0] < w[1]), "in order");
+    assert_eq!(
+        received.len() as u64 + dropped,
+        total,
+        "every message was either delivered or counted as dropped"
+    );
+}
+
+#[test]
+fn soak_100k_sequenced_messages_arrive_all_in_order() {
+    let server = server(ServerConfig {
+        simulate: false,
+        ..ServerConfig::default()
+    });
+    let total: u64 = 100_000;
+    let received = Arc::new(AtomicU64::new(0));
+    let mut consumer = Raw::connect(&server.url());
+    consumer.send(&json!({"op": "subscribe", "topic": "/soak", "type": "std_msgs/msg/UInt64", "queue_length": 1000}));
+    std::thread::sleep(Duration::from_millis(100));
+    let counter = Arc::clone(&received);
+    let reader = std::thread::spawn(move || {
+        let mut expected = 0;
+        let mut out_of_order = 0;
+        while expected < total {
+            let Some(v) = consumer.wait(Duration::from_secs(10), |v| v["topic"] == "/soak") else {
+                break;
+            };
+            consumer.seen.clear();
+            if v["msg"]["data"].as_u64() != Some(expected) {
+                out_of_order += 1;
+            }
+            expected += 1;
+            counter.store(expected, Ordering::Relaxed);
+        }
+        (expected, out_of_order)
+    });
+    let mut producer = Raw::connect(&server.url());
+    producer.send(&json!({"op": "advertise", "topic": "/soak", "type": "std_msgs/msg/UInt64"}));
+    let start = Instant::now();
+    for i in 0..total {
+        // Keep the consumer keeping up: at most 500 in flight.
+        while i - received.load(Ordering::Relaxed) > 500 {
+            std::thread::yield_now();
+        }
+        producer.send(&json!({"op": "publish", "topic": "/soak", "msg": {"data": i}}));
+    }
+    let (got, out_of_order) = reader.join().unwrap();
+    let elapsed = start.elapsed();
+    assert_eq!((got, out_of_order), (total, 0), "lost or reordered");
+    assert_eq!(server.stats().dropped, 0);
+    println!(
+        "soak: {total} messages in {:.2} s, {:.0} messages/s",
+        elapsed.as_secs_f64(),
+        total as f64 / elapsed.as_secs_f64()
+    );
+}
+
+#[test]
+#[ignore = "needs the venv (roslibpy): scripts/check.sh runs it"]
+fn roslibpy_conforms() {
+    let python = std::env::var("UMR_PYTHON").unwrap_or_else(|_| "python3".into());
+    let server = server(ServerConfig::default());
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("python/roslibpy_conformance.py");
+    let out = std::process::Command::new(python)
+        .arg(&script)
+        .args(["--port", &server.local_addr().port().to_string()])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(report["service_sum"], 42);
+    assert_eq!(report["ee_frame_id"], "base");
+    assert!(
+        (report["moved_y_m"].as_f64().unwrap() - 0.05).abs() < 1e-3,
+        "{report}"
+    );
+    println!("{report}");
+}
