@@ -756,3 +756,108 @@ fn infer_rejects_bad_requests_and_a_trace_over_its_input_with_one_line() {
         assert!(names.iter().any(|n| n == name), "{name} in {names:?}");
     }
 }
+
+#[test]
+fn robot_and_replay_refuse_bad_settings_and_unreachable_robots_with_one_line() {
+    assert_one_line_error(
+        &umr(&["robot", "--listen", "0.0.0.0:0"]),
+        "refusing to start without --token",
+    );
+    assert_one_line_error(
+        &umr(&["robot", "--listen", "127.0.0.1:0", "--max-speed-m-s", "3"]),
+        "--max-speed-m-s must be in (0, 1.7] m/s (Franka Panda), not 3",
+    );
+    assert_one_line_error(
+        &umr(&[
+            "robot",
+            "--listen",
+            "127.0.0.1:0",
+            "--workspace-m",
+            "0,0,0,1,1",
+        ]),
+        "--workspace-m \"0,0,0,1,1\": give six finite numbers",
+    );
+    let sample = sample();
+    let sample = sample.to_str().unwrap();
+    assert_one_line_error(
+        &umr(&[
+            "replay",
+            sample,
+            "--to",
+            "ws://127.0.0.1:1",
+            "--timeout-s",
+            "3",
+        ]),
+        "ws://127.0.0.1:1",
+    );
+    assert_one_line_error(
+        &umr(&[
+            "replay",
+            "/nonexistent/demo.npz",
+            "--to",
+            "ws://127.0.0.1:1",
+        ]),
+        "/nonexistent/demo.npz",
+    );
+    assert_one_line_error(
+        &umr(&["replay", sample, "--time-scale", "0"]),
+        "--time-scale must be in 0.1..=100, not 0",
+    );
+}
+
+#[test]
+fn robot_serves_until_ctrl_c_and_reports_what_it_did() {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    drop(listener);
+    let address = format!("127.0.0.1:{port}");
+    let child = Command::new(env!("CARGO_BIN_EXE_umr"))
+        .args(["robot", "--listen", &address])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let url = format!("ws://{address}");
+    let started = std::time::Instant::now();
+    let preview = loop {
+        let out = umr(&[
+            "replay",
+            sample().to_str().unwrap(),
+            "--to",
+            &url,
+            "--json",
+            "--time-scale",
+            "2",
+        ]);
+        if out.status.success() {
+            break json_of(&out);
+        }
+        assert!(
+            started.elapsed() < std::time::Duration::from_secs(20),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    };
+    assert_eq!(
+        (preview["verdict"].as_str(), preview["executed"].as_bool()),
+        (Some("ok"), Some(false))
+    );
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("umr robot: stopped;") && stdout.contains("0 commands admitted"),
+        "{stdout}"
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("listening on {url}")));
+}

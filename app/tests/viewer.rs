@@ -398,6 +398,7 @@ fn des_panel_analyses_samples_previews_and_goes_back_to_the_source() {
             reference: Some(&reference),
             gizmo: None,
             policy: None,
+            robot: None,
         },
     );
     let t = chunk.frame;
@@ -644,6 +645,7 @@ fn policy_panel_loads_the_bundled_checkpoint_when_opened_steps_the_flow_and_draw
             reference: None,
             gizmo: None,
             policy: Some(&shown),
+            robot: None,
         },
     );
     assert_eq!(

@@ -532,6 +532,84 @@ fn browser_viewer_loads_the_sample_steps_frames_and_survives_bad_files() {
          the page, {native_ms:.0} ms natively on one thread (median of five)"
     );
 
+    // The Robot panel: the page connects to a local `umr robot` (its simulated robot), previews
+    // the demonstration from the current frame re-anchored at the robot, asks for Confirm, and
+    // only then executes.
+    let robot = umr_app::robot_server::RobotServer::start(umr_app::robot_server::ServerConfig {
+        listen: "127.0.0.1:0".parse().expect("address"),
+        ..umr_app::robot_server::ServerConfig::default()
+    })
+    .expect("start umr robot");
+    let robot_pose = || {
+        robot
+            .with_hub(|h| {
+                h.sim()
+                    .map(umr_core::robot::sim_robot::SimRobot::base_from_ee)
+            })
+            .expect("simulated robot")
+    };
+    let start_pose = robot_pose();
+    driver
+        .execute(
+            &format!("window.umr.handle.robot_connect('{}');", robot.url()),
+            &[],
+        )
+        .expect("connect");
+    let connected = wait_for(&driver, "the robot link", Duration::from_secs(30), |s| {
+        s["robot"]["position_m"].is_array() && s["robot"]["armed"] == false
+    });
+    assert_eq!(connected["robot"]["link"], "connected", "{connected}");
+    driver
+        .execute("window.umr.handle.robot_preview();", &[])
+        .expect("preview");
+    let previewed = wait_for(&driver, "the preview", Duration::from_secs(10), |s| {
+        !s["robot"]["verdict"].is_null()
+    });
+    assert_eq!(previewed["robot"]["verdict"], "ok", "{previewed}");
+    assert!(
+        previewed["robot"]["preview_points"].as_u64() > Some(10),
+        "{previewed}"
+    );
+    driver
+        .execute("window.umr.handle.robot_execute();", &[])
+        .expect("execute");
+    wait_for(
+        &driver,
+        "the Confirm question",
+        Duration::from_secs(10),
+        |s| s["robot"]["confirming"] == true,
+    );
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(robot_pose(), start_pose, "nothing moves before Confirm");
+    let sent = Instant::now();
+    let frames_before = state(&driver)["ui_frames"].as_u64().unwrap_or(0);
+    driver
+        .execute("window.umr.handle.robot_confirm();", &[])
+        .expect("confirm");
+    let done = wait_for(
+        &driver,
+        "the executed motion",
+        Duration::from_mins(1),
+        |s| s["robot"]["executed"] == 1 || !s["robot"]["message"].is_null(),
+    );
+    let frames = done["ui_frames"].as_u64().unwrap_or(0) - frames_before;
+    println!(
+        "browser: {frames} UI frames in {:.2} s while executing",
+        sent.elapsed().as_secs_f64()
+    );
+    assert!(done["robot"]["message"].is_null(), "{done}");
+    let moved_m = (robot_pose().translation.vector - start_pose.translation.vector).norm();
+    assert!(moved_m > 0.005, "the robot moved {moved_m} m");
+    println!(
+        "browser: the page previewed, confirmed and executed {} points on umr robot in {:.2} s; \
+         the robot moved {:.1} cm; round trip {:.1} ms",
+        previewed["robot"]["preview_points"],
+        sent.elapsed().as_secs_f64(),
+        moved_m * 100.0,
+        done["robot"]["round_trip_ms"].as_f64().unwrap_or(f64::NAN)
+    );
+    drop(robot);
+
     // A Rust panic is reported on the page instead of a frozen canvas.
     driver
         .execute("window.umr.handle.debug_panic();", &[])

@@ -30,6 +30,16 @@ struct Shared {
     cancel_requested: bool,
     policy_load_requested: bool,
     policy_predict_requested: Option<u64>,
+    robot_requests: Vec<RobotRequest>,
+}
+
+/// What the page asked of the Robot panel, done at the next frame.
+enum RobotRequest {
+    Connect(String),
+    Preview,
+    Execute,
+    Confirm,
+    EStop,
 }
 
 /// The running viewer, as JavaScript sees it.
@@ -133,6 +143,33 @@ impl WebHandle {
         self.request(|shared| shared.policy_predict_requested = Some(u64::from(seed)));
     }
 
+    /// Connect the Robot panel to a robot link at `url` (its Connect button).
+    pub fn robot_connect(&self, url: &str) {
+        let url = url.to_owned();
+        self.request(move |shared| shared.robot_requests.push(RobotRequest::Connect(url)));
+    }
+
+    /// Preview the demonstration from the current frame re-anchored at the robot (its Preview
+    /// button); `state_json` reports `robot.preview_points` and `robot.verdict`.
+    pub fn robot_preview(&self) {
+        self.request(|shared| shared.robot_requests.push(RobotRequest::Preview));
+    }
+
+    /// Ask to execute the preview (its Execute... button): Confirm is asked for.
+    pub fn robot_execute(&self) {
+        self.request(|shared| shared.robot_requests.push(RobotRequest::Execute));
+    }
+
+    /// Answer Confirm: arm if needed and send; `robot.progress` and `robot.executed` follow.
+    pub fn robot_confirm(&self) {
+        self.request(|shared| shared.robot_requests.push(RobotRequest::Confirm));
+    }
+
+    /// The e-stop (its E-STOP button, or Esc).
+    pub fn robot_estop(&self) {
+        self.request(|shared| shared.robot_requests.push(RobotRequest::EStop));
+    }
+
     /// Make the viewer panic in its next frame: how the browser test checks that a panic is
     /// reported on the page rather than freezing it. Only in a build with the `test-hooks`
     /// feature.
@@ -199,6 +236,21 @@ impl eframe::App for WebApp {
             };
             (shared.inbox.drain(), segment, cancel, load, predict)
         };
+        let robot_requests = std::mem::take(&mut self.shared.borrow_mut().robot_requests);
+        for request in robot_requests {
+            let (panel, state, chunk) = self.viewer.robot_panel_mut();
+            let now = web_time::Instant::now();
+            match request {
+                RobotRequest::Connect(url) => {
+                    panel.set_url(&url);
+                    panel.connect(Some(ui.ctx()));
+                }
+                RobotRequest::Preview => panel.preview(state, chunk),
+                RobotRequest::Execute => panel.request_execute(),
+                RobotRequest::Confirm => panel.confirm(now),
+                RobotRequest::EStop => panel.estop(now),
+            }
+        }
         let inbox = self.viewer.inbox();
         for file in incoming {
             inbox.push(&file.name, file.bytes);

@@ -4,6 +4,7 @@
 
 use serde::Serialize;
 use umr_app::viewer::ViewerApp;
+use umr_app::viewer::robot_panel::RobotStatus;
 
 /// The viewer's state as the page sees it (serialised to JSON by `WebHandle::state_json`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -47,6 +48,9 @@ pub struct PageStatus {
     pub policy_latency_ms: Option<f64>,
     /// Its World–Ego consistency (mm).
     pub policy_consistency_mm: Option<f64>,
+    /// The Robot panel: the link, the robot's flags and pose, the preview and its verdict, the
+    /// Confirm question, the progress of an execution and the motions completed.
+    pub robot: RobotStatus,
 }
 
 impl PageStatus {
@@ -76,6 +80,7 @@ impl PageStatus {
         self.policy_step = policy.step;
         self.policy_latency_ms = policy.latency_ms;
         self.policy_consistency_mm = policy.consistency_m.map(|m| m * 1e3);
+        self.robot = app.robot_status();
         let drawn = app.last_render().filter(|r| {
             r.episode_revision == state.episode_revision() && state.episode().is_some()
         });
@@ -124,6 +129,7 @@ mod tests {
         assert_eq!(status.segmentation_runner, None);
         assert!(!status.policy_loaded);
         assert_eq!(status.policy_frame, None);
+        assert_eq!(status.robot.link, None);
         let json: serde_json::Value = serde_json::to_value(&status).unwrap();
         assert_eq!(json["frames"], 222);
         assert!(json["error"].is_string());

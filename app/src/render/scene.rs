@@ -365,6 +365,25 @@ pub struct PolicyOverlay {
     pub foreground: Vec<[f32; 3]>,
 }
 
+/// The robot link's preview and the robot, drawn in W through `world_from_base` (the anchor
+/// that puts the robot's hand on the demonstration's `C_t` when the preview was made).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RobotOverlay {
+    /// The path that would be sent (or is being executed), in W.
+    pub path: Vec<Isometry3<f64>>,
+    /// Whether the local safety check passed (green path) or refused it (red).
+    pub accepted: bool,
+    /// The robot's live end-effector pose in W.
+    pub live: Option<Isometry3<f64>>,
+}
+
+/// The colour of an accepted preview path.
+pub const ROBOT_PATH_OK_COLOR: [u8; 4] = [70, 220, 120, 255];
+/// The colour of a refused preview path.
+pub const ROBOT_PATH_REFUSED_COLOR: [u8; 4] = [240, 70, 40, 255];
+/// The tint of the robot's live end-effector.
+pub const ROBOT_LIVE_COLOR: [u8; 4] = [250, 220, 60, 255];
+
 /// What the viewer adds to the overlay beyond the chunk.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct OverlayExtras<'a> {
@@ -374,6 +393,8 @@ pub struct OverlayExtras<'a> {
     pub gizmo: Option<&'a Gizmo>,
     /// A policy prediction.
     pub policy: Option<&'a PolicyOverlay>,
+    /// The robot link's preview and live pose.
+    pub robot: Option<&'a RobotOverlay>,
 }
 
 /// [`overlay`], plus the gizmo, and the ghosted original when `episode` is an edit of the
@@ -407,6 +428,26 @@ pub fn overlay_with_extras(
                 position,
                 color: PRIOR_SEG_COLOR,
             }));
+    }
+    if let Some(robot) = extras.robot {
+        let color = if robot.accepted {
+            ROBOT_PATH_OK_COLOR
+        } else {
+            ROBOT_PATH_REFUSED_COLOR
+        };
+        for pair in robot.path.windows(2) {
+            out.segment(
+                pair[0] * Point3::origin(),
+                pair[1] * Point3::origin(),
+                color,
+            );
+        }
+        if let Some(last) = robot.path.last() {
+            out.triad(last, 0.03, Some(color));
+        }
+        if let Some(live) = &robot.live {
+            out.triad(live, 0.05, Some(ROBOT_LIVE_COLOR));
+        }
     }
     if let Some(gizmo) = extras.gizmo {
         let c = Point3::from(gizmo.centre);

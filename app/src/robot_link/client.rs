@@ -5,7 +5,9 @@
 //! `/rosapi/get_time` call every second, whose round trip is the latency shown. When the
 //! connection drops, the link says so at once and sends nothing more.
 
+use std::cell::{Cell, RefCell};
 use std::collections::{HashMap, VecDeque};
+use std::rc::Rc;
 
 use serde_json::{Value, json};
 use umr_core::geometry::Pose;
@@ -103,7 +105,7 @@ pub enum LinkError {
 
 /// A connection to a rosbridge v2 server speaking the robot link.
 pub struct RobotLink {
-    sender: ewebsock::WsSender,
+    sender: Rc<RefCell<ewebsock::WsSender>>,
     receiver: ewebsock::WsReceiver,
     url: String,
     token: Option<String>,
@@ -114,7 +116,9 @@ pub struct RobotLink {
     pending: HashMap<String, (String, Instant)>,
     statuses: VecDeque<(Level, String)>,
     round_trip: Option<Duration>,
-    heartbeat: u64,
+    heartbeat: Rc<Cell<u64>>,
+    #[cfg(target_arch = "wasm32")]
+    heartbeat_timer: Option<HeartbeatTimer>,
     last_heartbeat: Option<Instant>,
     last_ping: Option<Instant>,
     commanding: bool,
@@ -156,7 +160,7 @@ impl RobotLink {
                 },
             )?;
         Ok(Self {
-            sender,
+            sender: Rc::new(RefCell::new(sender)),
             receiver,
             url: url.to_owned(),
             token: token.filter(|t| !t.is_empty()),
@@ -167,7 +171,9 @@ impl RobotLink {
             pending: HashMap::new(),
             statuses: VecDeque::new(),
             round_trip: None,
-            heartbeat: 0,
+            heartbeat: Rc::new(Cell::new(0)),
+            #[cfg(target_arch = "wasm32")]
+            heartbeat_timer: None,
             last_heartbeat: None,
             last_ping: None,
             commanding: false,
@@ -205,7 +211,8 @@ impl RobotLink {
     }
 
     /// The last status lines from the server, oldest first.
-    pub fn statuses(&self) -> impl Iterator<Item = &(Level, String)> {
+    #[must_use]
+    pub fn statuses(&self) -> impl DoubleEndedIterator<Item = &(Level, String)> {
         self.statuses.iter()
     }
 
@@ -228,7 +235,9 @@ impl RobotLink {
 
     fn send_op(&mut self, op: &Op) {
         if self.is_connected() {
-            self.sender.send(ewebsock::WsMessage::Text(op.to_text()));
+            self.sender
+                .borrow_mut()
+                .send(ewebsock::WsMessage::Text(op.to_text()));
         }
     }
 
@@ -299,7 +308,8 @@ impl RobotLink {
             }
         }
         if self.is_connected() {
-            if self.commanding
+            if cfg!(not(target_arch = "wasm32"))
+                && self.commanding
                 && self
                     .last_heartbeat
                     .is_none_or(|t| now.duration_since(t) >= HEARTBEAT_PERIOD)
@@ -320,7 +330,7 @@ impl RobotLink {
     fn close(&mut self, why: String, events: &mut Vec<LinkEvent>) {
         if !matches!(self.state, LinkState::Closed(_)) {
             self.state = LinkState::Closed(why.clone());
-            self.commanding = false;
+            self.set_commanding(false);
             events.push(LinkEvent::Closed(why));
         }
     }
@@ -354,7 +364,7 @@ impl RobotLink {
                 }
                 self.statuses.push_back((level, msg.clone()));
                 if level == Level::Warning && msg.starts_with("motion stopped") {
-                    self.commanding = false;
+                    self.set_commanding(false);
                 }
                 events.push(LinkEvent::Status { level, msg });
             }
@@ -415,7 +425,7 @@ impl RobotLink {
 
     /// Latch the e-stop and stop commanding.
     pub fn estop(&mut self, now: Instant) -> String {
-        self.commanding = false;
+        self.set_commanding(false);
         self.call(topics::ESTOP, json!({}), now)
     }
 
@@ -425,10 +435,27 @@ impl RobotLink {
     }
 
     fn send_heartbeat(&mut self, now: Instant) {
-        self.heartbeat += 1;
         self.last_heartbeat = Some(now);
-        let beat = self.heartbeat;
-        self.publish(topics::HEARTBEAT, json!({"data": beat}));
+        if self.is_connected() {
+            beat(&self.sender, &self.heartbeat);
+        }
+    }
+
+    /// Start or stop commanding: heartbeats flow while it is on. Natively [`RobotLink::poll`]
+    /// sends them; in the browser a page timer does, because the page's frames can be far apart
+    /// (hundreds of ms with software WebGL) while its thread is free. A page whose thread hangs
+    /// or whose tab is hidden (timers slowed to 1 Hz) stops beating, and the robot stops.
+    fn set_commanding(&mut self, on: bool) {
+        self.commanding = on;
+        #[cfg(target_arch = "wasm32")]
+        {
+            if on && self.heartbeat_timer.is_none() {
+                self.heartbeat_timer =
+                    HeartbeatTimer::start(Rc::clone(&self.sender), Rc::clone(&self.heartbeat));
+            } else if !on {
+                self.heartbeat_timer = None;
+            }
+        }
     }
 
     /// The local verdict on `trajectory` from the robot's current pose (what the preview shows).
@@ -452,7 +479,7 @@ impl RobotLink {
         }
         self.verdict(trajectory)?;
         let frame = self.robot.frame_id.clone();
-        self.commanding = true;
+        self.set_commanding(true);
         self.send_heartbeat(now);
         self.publish(
             topics::EE_TRAJECTORY,
@@ -473,7 +500,7 @@ impl RobotLink {
         if !self.is_connected() {
             return Err(LinkError::NotConnected);
         }
-        self.commanding = true;
+        self.set_commanding(true);
         if self
             .last_heartbeat
             .is_none_or(|t| now.duration_since(t) >= HEARTBEAT_PERIOD)
@@ -493,7 +520,7 @@ impl RobotLink {
 
     /// Stop: an empty trajectory (the robot holds) and no more heartbeats.
     pub fn stop(&mut self) {
-        self.commanding = false;
+        self.set_commanding(false);
         let frame = self.robot.frame_id.clone();
         self.publish(
             topics::EE_TRAJECTORY,
@@ -503,6 +530,55 @@ impl RobotLink {
 
     /// Stop heartbeats without stopping (the motion finished).
     pub fn finish(&mut self) {
-        self.commanding = false;
+        self.set_commanding(false);
+    }
+}
+
+/// Publish one heartbeat (the next count) on `sender`.
+fn beat(sender: &RefCell<ewebsock::WsSender>, count: &Cell<u64>) {
+    count.set(count.get() + 1);
+    let op = Op::Publish {
+        id: None,
+        topic: topics::HEARTBEAT.to_owned(),
+        msg: json!({"data": count.get()}),
+    };
+    // On the page's one thread nothing else holds it while a timer runs; natively the link
+    // is used from one thread. A beat that finds it busy is skipped.
+    if let Ok(mut sender) = sender.try_borrow_mut() {
+        sender.send(ewebsock::WsMessage::Text(op.to_text()));
+    }
+}
+
+/// The page's heartbeat: a `setInterval` every [`HEARTBEAT_PERIOD`], cleared when dropped.
+#[cfg(target_arch = "wasm32")]
+struct HeartbeatTimer {
+    id: i32,
+    _tick: wasm_bindgen::closure::Closure<dyn FnMut()>,
+}
+
+#[cfg(target_arch = "wasm32")]
+impl HeartbeatTimer {
+    fn start(sender: Rc<RefCell<ewebsock::WsSender>>, count: Rc<Cell<u64>>) -> Option<Self> {
+        use wasm_bindgen::JsCast as _;
+        let tick = wasm_bindgen::closure::Closure::<dyn FnMut()>::new(move || {
+            beat(&sender, &count);
+        });
+        let period_ms = i32::try_from(HEARTBEAT_PERIOD.as_millis()).unwrap_or(50);
+        let id = web_sys::window()?
+            .set_interval_with_callback_and_timeout_and_arguments_0(
+                tick.as_ref().unchecked_ref(),
+                period_ms,
+            )
+            .ok()?;
+        Some(Self { id, _tick: tick })
+    }
+}
+
+#[cfg(target_arch = "wasm32")]
+impl Drop for HeartbeatTimer {
+    fn drop(&mut self) {
+        if let Some(window) = web_sys::window() {
+            window.clear_interval_with_handle(self.id);
+        }
     }
 }

@@ -309,6 +309,17 @@ impl Hub {
                     queue_length,
                     Duration::from_millis(throttle_rate_ms),
                 );
+                // The flags are latched, as ROS latches state topics: a new subscriber gets
+                // the current value at once rather than within the second.
+                let flag = match topic.as_str() {
+                    topics::ESTOP_STATE => Some(self.gate.estopped()),
+                    topics::ARMED_STATE => Some(self.gate.armed()),
+                    _ => None,
+                };
+                if let Some(flag) = flag {
+                    let text = json!({"op": "publish", "topic": topic, "msg": {"data": flag}});
+                    c.outbox.publish(&topic, &Arc::from(text.to_string()));
+                }
             }
             Op::Unsubscribe { id, topic } => {
                 c.outbox.unsubscribe(&topic, id.as_deref());

@@ -3,8 +3,8 @@
 //! Data-Efficient Strategy panel and the Policy panel on the left, the timeline and the plots at
 //! the bottom, and the 3D view in the middle. [`ViewerApp::show`] draws everything into a `Ui`,
 //! so tests drive it through `egui_kittest` without a window, and the native runner
-//! ([`super::native`]) and the browser entry (`umr_web`) only start it. The Policy panel sits under the DES panel; new
-//! panels (the robot link) take their place beside these.
+//! ([`super::native`]) and the browser entry (`umr_web`) only start it. The Policy panel sits under the DES panel and
+//! the Robot panel (the robot link) under it.
 
 use super::controls_panel::ControlsPanel;
 use super::des_panel::DesPanel;
@@ -12,6 +12,7 @@ use super::foreground_panel::ForegroundPanel;
 use super::inbox::FileInbox;
 use super::plots_panel::PlotsPanel;
 use super::policy_panel::{PolicyPanel, PolicyStatus};
+use super::robot_panel::{RobotPanel, RobotStatus};
 use super::segment_job::Runner;
 use super::state::ViewerState;
 use super::timeline_panel::TimelinePanel;
@@ -35,6 +36,7 @@ pub struct ViewerApp {
     timeline: TimelinePanel,
     plots: PlotsPanel,
     policy: PolicyPanel,
+    robot: RobotPanel,
     view: ViewPanel,
     inbox: FileInbox,
 }
@@ -52,6 +54,7 @@ impl ViewerApp {
             timeline: TimelinePanel,
             plots: PlotsPanel::default(),
             policy: PolicyPanel::default(),
+            robot: RobotPanel::default(),
             view: ViewPanel::default(),
             inbox: FileInbox::default(),
         }
@@ -88,6 +91,25 @@ impl ViewerApp {
     /// hooks, the UI tests).
     pub fn policy_panel_mut(&mut self) -> (&mut PolicyPanel, &mut ViewerState) {
         (&mut self.policy, &mut self.state)
+    }
+
+    /// The Robot panel, the state it draws into and the Policy panel's Ego chunk (what the
+    /// panel can send), to drive it from outside (the page's test hooks, the tests).
+    pub fn robot_panel_mut(
+        &mut self,
+    ) -> (
+        &mut RobotPanel,
+        &mut ViewerState,
+        Option<(usize, Vec<umr_core::geometry::Action>)>,
+    ) {
+        let chunk = self.policy.ego_chunk();
+        (&mut self.robot, &mut self.state, chunk)
+    }
+
+    /// The Robot panel's state.
+    #[must_use]
+    pub fn robot_status(&self) -> RobotStatus {
+        self.robot.status()
     }
 
     /// Why the Policy panel's checkpoint did not load, if it did not.
@@ -157,6 +179,7 @@ impl ViewerApp {
         self.handle_input(ui.ctx());
         self.foreground.poll(&mut self.state, ui.ctx());
         self.policy.tick(&mut self.state);
+        self.robot.tick(&mut self.state, ui.ctx());
         egui::Panel::top("umr_top").show(ui, |ui| self.top_bar.ui(&mut self.state, ui));
         egui::Panel::left("umr_controls")
             .default_size(LEFT_PANEL_WIDTH)
@@ -169,6 +192,9 @@ impl ViewerApp {
                     self.des.ui(&mut self.state, ui);
                     ui.separator();
                     self.policy.ui(&mut self.state, ui);
+                    ui.separator();
+                    let chunk = self.policy.ego_chunk();
+                    self.robot.ui(&mut self.state, chunk, ui);
                 });
             });
         egui::Panel::bottom("umr_timeline").show(ui, |ui| {

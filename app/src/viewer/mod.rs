@@ -13,6 +13,7 @@ pub mod plots_panel;
 pub mod policy_panel;
 pub mod policy_source;
 pub mod recent;
+pub mod robot_panel;
 pub mod segment_job;
 pub mod state;
 pub mod timeline_panel;

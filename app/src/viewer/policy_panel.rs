@@ -105,6 +105,23 @@ impl PolicyPanel {
         }
     }
 
+    /// The finished Ego chunk of the prediction shown (`E_t`-relative poses and gripper) and its
+    /// frame: what the Robot panel can send.
+    #[must_use]
+    pub fn ego_chunk(&self) -> Option<(usize, Vec<umr_core::geometry::Action>)> {
+        let shown = self.shown.as_ref()?;
+        let actions = shown
+            .prediction
+            .ego
+            .iter()
+            .map(|v| umr_core::geometry::Action {
+                pose: pose_of(v),
+                gripper: f64::from(v[9]).clamp(0.0, 1.0),
+            })
+            .collect();
+        Some((shown.frame, actions))
+    }
+
     /// The error of the last load, if it failed.
     #[must_use]
     pub fn load_error(&self) -> Option<&str> {

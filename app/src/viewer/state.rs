@@ -28,6 +28,7 @@ use crate::render::camera::OrbitCamera;
 use crate::render::offscreen::ViewFrame;
 use crate::render::scene::{
     ColorMode, DEFAULT_FOREGROUND_RADIUS_M, DEFAULT_GHOST_KS, Gizmo, LayerColoring, PolicyOverlay,
+    RobotOverlay,
 };
 
 /// How many recent files are remembered.
@@ -64,6 +65,7 @@ pub struct ViewerState {
     reference: Option<Arc<Episode>>,
     gizmo: Option<Gizmo>,
     policy: Option<PolicyOverlay>,
+    robot: Option<RobotOverlay>,
     episode_revision: u64,
     cloud_revision: u64,
     overlay_revision: u64,
@@ -96,6 +98,7 @@ impl Default for ViewerState {
             reference: None,
             gizmo: None,
             policy: None,
+            robot: None,
             episode_revision: 0,
             cloud_revision: 0,
             overlay_revision: 0,
@@ -261,6 +264,20 @@ impl ViewerState {
     pub fn set_policy_overlay(&mut self, policy: Option<PolicyOverlay>) {
         if policy != self.policy {
             self.policy = policy;
+            self.overlay_changed();
+        }
+    }
+
+    /// The robot link's preview and live pose, if drawn.
+    #[must_use]
+    pub fn robot_overlay(&self) -> Option<&RobotOverlay> {
+        self.robot.as_ref()
+    }
+
+    /// Draw the robot link's preview and live pose (`None`: none).
+    pub fn set_robot_overlay(&mut self, robot: Option<RobotOverlay>) {
+        if robot != self.robot {
+            self.robot = robot;
             self.overlay_changed();
         }
     }

@@ -127,6 +127,7 @@ impl View3d {
                         reference: state.reference().map(AsRef::as_ref),
                         gizmo: state.gizmo(),
                         policy: state.policy_overlay(),
+                        robot: state.robot_overlay(),
                     },
                 ),
             );

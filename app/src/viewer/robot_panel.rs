@@ -1,0 +1,783 @@
+//! The Robot panel: connect to a robot link (`umr robot`, or a ROS 2 robot behind
+//! `rosbridge_server`), see its state, and send it motion — always previewed first.
+//!
+//! What would be sent is drawn as a ghost path with the safety verdict computed locally (the
+//! same checks as the server's gate, [`umr_core::robot::safety`]): the demonstration's Ego
+//! Trajectory from the current frame re-anchored at the robot's pose (eq. 4: the same relative
+//! motion from wherever the hand is), the Policy panel's Ego chunk, or a teleoperation target
+//! offset from the robot's pose. The path is drawn in W through the anchor
+//! `world_from_base = C_t · (base_from_ee_now)⁻¹`, which puts the robot's hand on the
+//! demonstration's end-effector at the previewed frame; the robot's live pose is drawn through
+//! the same anchor, so execution can be watched against the demonstration.
+//!
+//! In Teleop, I/K, J/L and U/O move the target ±1 cm along the base's x, y and z (also the
+//! drag values); while teleoperating, each move is sent at once.
+//!
+//! Execute asks for an explicit Confirm while the preview is shown (arming first if needed).
+//! Stop and E-stop are always one click away while connected, and Esc is the e-stop. The
+//! heartbeat is sent from the UI thread every 50 ms while commanding: if the UI stalls, the
+//! server stops the robot. A dropped connection shows at once and nothing more is sent.
+
+use umr_core::geometry::{Action, Pose, se3};
+use umr_core::robot::rosbridge::Level;
+use umr_core::robot::trajectory::{Trajectory, TrajectoryPoint};
+use web_time::{Duration, Instant};
+
+use super::state::ViewerState;
+use crate::render::scene::RobotOverlay;
+use crate::robot_link::{LinkEvent, LinkState, RobotLink};
+
+/// The default URL: a local `umr robot` or `rosbridge_server`.
+pub const DEFAULT_URL: &str = "ws://127.0.0.1:9090";
+/// How often the panel wakes the UI while connected (heartbeat, live pose).
+const REPAINT: Duration = Duration::from_millis(30);
+
+/// What the preview is made of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PreviewSource {
+    /// The demonstration from the current frame, re-anchored at the robot.
+    Demonstration,
+    /// The Policy panel's Ego chunk.
+    Policy,
+    /// A teleoperation target offset from the robot's pose.
+    Teleop,
+}
+
+#[derive(Debug, Clone)]
+struct Preview {
+    source: PreviewSource,
+    trajectory: Trajectory,
+    verdict: Result<(), String>,
+    world_from_base: Pose,
+    teleop_target: Option<Pose>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Execution {
+    started: Instant,
+    duration_s: f64,
+    teleop: bool,
+}
+
+/// What the page and the tests read of the panel.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct RobotStatus {
+    /// `connecting`, `connected` or `closed: why` (`None`: no link).
+    pub link: Option<String>,
+    /// The robot's reported `armed` and `e-stopped`.
+    pub armed: Option<bool>,
+    /// Whether the robot's e-stop is latched.
+    pub estopped: Option<bool>,
+    /// The last round trip to the server (ms).
+    pub round_trip_ms: Option<f64>,
+    /// The robot's position in its base frame.
+    pub position_m: Option<[f64; 3]>,
+    /// Points in the preview shown.
+    pub preview_points: Option<usize>,
+    /// The local verdict on it (`ok` or why not).
+    pub verdict: Option<String>,
+    /// Whether Confirm is being asked for.
+    pub confirming: bool,
+    /// Progress through the executing motion, 0 … 1.
+    pub progress: Option<f64>,
+    /// Motions completed.
+    pub executed: usize,
+    /// The last message (a refusal, a drop, an error).
+    pub message: Option<String>,
+}
+
+/// The Robot panel.
+pub struct RobotPanel {
+    url: String,
+    token: String,
+    link: Option<RobotLink>,
+    source: PreviewSource,
+    steps: usize,
+    time_scale: f64,
+    teleop_offset_cm: [f64; 3],
+    preview: Option<Preview>,
+    confirming: bool,
+    pending_arm: Option<String>,
+    execution: Option<Execution>,
+    executed: usize,
+    message: Option<String>,
+}
+
+impl Default for RobotPanel {
+    fn default() -> Self {
+        Self {
+            url: DEFAULT_URL.to_owned(),
+            token: String::new(),
+            link: None,
+            source: PreviewSource::Demonstration,
+            steps: 32,
+            time_scale: 2.0,
+            teleop_offset_cm: [0.0, 0.0, 5.0],
+            preview: None,
+            confirming: false,
+            pending_arm: None,
+            execution: None,
+            executed: 0,
+            message: None,
+        }
+    }
+}
+
+impl RobotPanel {
+    /// Set the URL to connect to.
+    pub fn set_url(&mut self, url: &str) {
+        url.clone_into(&mut self.url);
+    }
+
+    /// Choose what the preview is made of.
+    pub fn set_source(&mut self, source: PreviewSource) {
+        self.source = source;
+        self.preview = None;
+        self.confirming = false;
+    }
+
+    /// Stretch the demonstration's and the policy's timing by this factor (2: half speed).
+    pub fn set_time_scale(&mut self, scale: f64) {
+        self.time_scale = scale.clamp(0.1, 100.0);
+    }
+
+    /// Connect (a previous link is dropped first).
+    pub fn connect(&mut self, ctx: Option<&egui::Context>) {
+        self.disconnect();
+        let token = Some(self.token.clone()).filter(|t| !t.is_empty());
+        let result = match ctx {
+            Some(ctx) => {
+                let ctx = ctx.clone();
+                RobotLink::connect_with_wakeup(&self.url, token, move || ctx.request_repaint())
+            }
+            None => RobotLink::connect(&self.url, token),
+        };
+        match result {
+            Ok(link) => {
+                self.link = Some(link);
+                self.message = None;
+            }
+            Err(e) => self.message = Some(e.to_string()),
+        }
+    }
+
+    /// Drop the connection (stopping any motion first).
+    pub fn disconnect(&mut self) {
+        if let Some(link) = &mut self.link
+            && link.commanding()
+        {
+            link.stop();
+        }
+        self.link = None;
+        self.execution = None;
+        self.confirming = false;
+        self.pending_arm = None;
+    }
+
+    /// The panel's state.
+    #[must_use]
+    pub fn status(&self) -> RobotStatus {
+        let link = self.link.as_ref();
+        RobotStatus {
+            link: link.map(|l| match l.state() {
+                LinkState::Connecting => "connecting".to_owned(),
+                LinkState::Connected => "connected".to_owned(),
+                LinkState::Closed(why) => format!("closed: {why}"),
+            }),
+            armed: link.and_then(|l| l.robot().armed),
+            estopped: link.and_then(|l| l.robot().estopped),
+            round_trip_ms: link
+                .and_then(RobotLink::round_trip)
+                .map(|d| d.as_secs_f64() * 1e3),
+            position_m: link
+                .and_then(|l| l.robot().base_from_ee)
+                .map(|p| [p.translation.x, p.translation.y, p.translation.z]),
+            preview_points: self.preview.as_ref().map(|p| p.trajectory.points.len()),
+            verdict: self.preview.as_ref().map(|p| match &p.verdict {
+                Ok(()) => "ok".to_owned(),
+                Err(e) => e.clone(),
+            }),
+            confirming: self.confirming,
+            progress: self.progress(Instant::now()),
+            executed: self.executed,
+            message: self.message.clone(),
+        }
+    }
+
+    fn progress(&self, now: Instant) -> Option<f64> {
+        let e = self.execution?;
+        if e.teleop {
+            return None;
+        }
+        Some((now.duration_since(e.started).as_secs_f64() / e.duration_s.max(1e-9)).min(1.0))
+    }
+
+    /// Build the preview at the current frame from the chosen source; `policy` is the Policy
+    /// panel's Ego chunk and its frame.
+    pub fn preview(&mut self, state: &ViewerState, policy: Option<(usize, Vec<Action>)>) {
+        self.confirming = false;
+        match self.build(state, policy) {
+            Ok(preview) => {
+                self.preview = Some(preview);
+                self.message = None;
+            }
+            Err(why) => {
+                self.preview = None;
+                self.message = Some(why);
+            }
+        }
+    }
+
+    fn build(
+        &self,
+        state: &ViewerState,
+        policy: Option<(usize, Vec<Action>)>,
+    ) -> Result<Preview, String> {
+        let link = self.link.as_ref().ok_or("not connected")?;
+        let robot = link.robot();
+        let base_from_ee = robot
+            .base_from_ee
+            .ok_or("the robot's pose is not known yet")?;
+        let gripper = robot.gripper.unwrap_or(0.0);
+        let episode = state.episode().ok_or("no demonstration is open")?;
+        let times = episode.timestamps_s();
+        let dt_s = if times.len() >= 2 {
+            (times[1] - times[0]).max(1e-3)
+        } else {
+            0.05
+        };
+        let (frame, mut trajectory, teleop_target) = match self.source {
+            PreviewSource::Demonstration => {
+                let frame = state.frame();
+                let t = Trajectory::from_demonstration(
+                    episode.world_from_ee(),
+                    episode.gripper(),
+                    times,
+                    frame,
+                    Some(self.steps),
+                    &base_from_ee,
+                    gripper,
+                )
+                .map_err(|e| e.to_string())?;
+                (frame, t, None)
+            }
+            PreviewSource::Policy => {
+                let (frame, chunk) = policy.ok_or("predict a chunk in the Policy panel first")?;
+                let t = Trajectory::from_ego_chunk(&chunk, dt_s, &base_from_ee, gripper)
+                    .map_err(|e| e.to_string())?;
+                (frame, t, None)
+            }
+            PreviewSource::Teleop => {
+                let [x, y, z] = self.teleop_offset_cm.map(|c| c * 1e-2);
+                let target = Pose::translation(x, y, z) * base_from_ee;
+                let t = Trajectory {
+                    points: vec![
+                        TrajectoryPoint {
+                            time_s: 0.0,
+                            base_from_ee,
+                            gripper,
+                        },
+                        TrajectoryPoint {
+                            time_s: 1.0,
+                            base_from_ee: target,
+                            gripper,
+                        },
+                    ],
+                };
+                (state.frame(), t, Some(target))
+            }
+        };
+        if teleop_target.is_none() {
+            for p in &mut trajectory.points {
+                p.time_s *= self.time_scale;
+            }
+        }
+        let verdict = match teleop_target {
+            // Teleop targets are clamped and rate-limited by the server, not refused.
+            Some(_) => Ok(()),
+            None => link.verdict(&trajectory).map_err(|e| e.to_string()),
+        };
+        let c = episode
+            .world_from_ee()
+            .get(frame)
+            .copied()
+            .unwrap_or_else(Pose::identity);
+        Ok(Preview {
+            source: self.source,
+            trajectory,
+            verdict,
+            world_from_base: c * base_from_ee.inverse(),
+            teleop_target,
+        })
+    }
+
+    /// Execute: ask for Confirm (only with an accepted preview on a live link).
+    pub fn request_execute(&mut self) {
+        let ok = self.preview.as_ref().is_some_and(|p| p.verdict.is_ok());
+        let live = self.link.as_ref().is_some_and(RobotLink::is_connected);
+        if ok && live && self.execution.is_none() {
+            self.confirming = true;
+        }
+    }
+
+    /// Cancel the Confirm question.
+    pub fn cancel(&mut self) {
+        self.confirming = false;
+    }
+
+    /// Confirm: arm if needed, then send the previewed motion.
+    pub fn confirm(&mut self, now: Instant) {
+        if !self.confirming {
+            return;
+        }
+        self.confirming = false;
+        let Some(link) = &mut self.link else { return };
+        if link.robot().armed == Some(true) {
+            self.send(now);
+        } else {
+            self.pending_arm = Some(link.arm(true, now));
+        }
+    }
+
+    /// Send the preview, re-anchored if the robot moved since it was made.
+    fn send(&mut self, now: Instant) {
+        let (Some(link), Some(preview)) = (&mut self.link, &mut self.preview) else {
+            return;
+        };
+        let Some(current) = link.robot().base_from_ee else {
+            self.message = Some("the robot's pose is not known".into());
+            return;
+        };
+        let planned_start = preview
+            .trajectory
+            .points
+            .first()
+            .map_or(current, |p| p.base_from_ee);
+        if se3::translation_distance_m(&planned_start, &current) > 1e-6 {
+            let shift = current * planned_start.inverse();
+            for p in &mut preview.trajectory.points {
+                p.base_from_ee = shift * p.base_from_ee;
+            }
+            preview.teleop_target = preview.teleop_target.map(|t| shift * t);
+        }
+        let result = match preview.teleop_target {
+            Some(target) => link.teleop(&target, now),
+            None => link.execute(&preview.trajectory, now),
+        };
+        match result {
+            Ok(()) => {
+                self.execution = Some(Execution {
+                    started: now,
+                    duration_s: preview.trajectory.duration_s(),
+                    teleop: preview.teleop_target.is_some(),
+                });
+                self.message = None;
+            }
+            Err(e) => self.message = Some(e.to_string()),
+        }
+    }
+
+    /// Stop the motion (the robot holds).
+    pub fn stop(&mut self) {
+        if let Some(link) = &mut self.link {
+            link.stop();
+        }
+        self.execution = None;
+        self.confirming = false;
+        self.pending_arm = None;
+    }
+
+    /// Latch the e-stop.
+    pub fn estop(&mut self, now: Instant) {
+        if let Some(link) = &mut self.link {
+            link.estop(now);
+        }
+        self.execution = None;
+        self.confirming = false;
+        self.pending_arm = None;
+        self.message = Some("e-stop".into());
+    }
+
+    /// Handle the link and keep the overlay current; called every frame, open or not.
+    pub fn tick(&mut self, state: &mut ViewerState, ctx: &egui::Context) {
+        let now = Instant::now();
+        if self.link.is_some() && ctx.input(|i| i.key_pressed(egui::Key::Escape)) {
+            self.estop(now);
+        }
+        if self.source == PreviewSource::Teleop
+            && self.link.is_some()
+            && !ctx.memory(|m| m.focused().is_some())
+        {
+            let step = ctx.input(|i| {
+                let key = |k: egui::Key| f64::from(u8::from(i.key_pressed(k)));
+                [
+                    key(egui::Key::I) - key(egui::Key::K),
+                    key(egui::Key::J) - key(egui::Key::L),
+                    key(egui::Key::U) - key(egui::Key::O),
+                ]
+            });
+            if step.iter().any(|s| s.abs() > 0.5) {
+                self.nudge_teleop(step, state, now);
+            }
+        }
+        self.poll(now);
+        if self.link.is_some() {
+            ctx.request_repaint_after(REPAINT);
+        }
+        state.set_robot_overlay(self.overlay());
+    }
+
+    /// Move the teleop target by `step_cm` (base frame). While teleoperating, the new target is
+    /// sent at once (the server approaches it at its rate limits); otherwise the preview follows.
+    pub fn nudge_teleop(&mut self, step_cm: [f64; 3], state: &ViewerState, now: Instant) {
+        for (offset, step) in self.teleop_offset_cm.iter_mut().zip(step_cm) {
+            *offset = (*offset + step).clamp(-30.0, 30.0);
+        }
+        let teleoperating = self.execution.is_some_and(|e| e.teleop);
+        let anchor = self.preview.as_ref().and_then(|p| {
+            p.teleop_target
+                .map(|t| (t, p.trajectory.points.first().map(|q| q.base_from_ee)))
+        });
+        if teleoperating && let (Some((_, Some(origin))), Some(link)) = (anchor, &mut self.link) {
+            // Offsets are from where teleoperation started, not from where the hand is now.
+            let [x, y, z] = self.teleop_offset_cm.map(|c| c * 1e-2);
+            let target = Pose::translation(x, y, z) * origin;
+            if let Err(e) = link.teleop(&target, now) {
+                self.message = Some(e.to_string());
+            }
+            if let Some(preview) = &mut self.preview {
+                preview.teleop_target = Some(target);
+                if let Some(last) = preview.trajectory.points.last_mut() {
+                    last.base_from_ee = target;
+                }
+            }
+        } else if self
+            .preview
+            .as_ref()
+            .is_some_and(|p| p.source == PreviewSource::Teleop)
+        {
+            self.preview(state, None);
+        }
+    }
+
+    /// Handle what arrived on the link (without a UI: the page's hooks and the tests).
+    pub fn poll(&mut self, now: Instant) {
+        let Some(link) = &mut self.link else { return };
+        let events = link.poll(now);
+        for event in events {
+            match event {
+                LinkEvent::Closed(why) => {
+                    self.execution = None;
+                    self.confirming = false;
+                    self.pending_arm = None;
+                    self.message = Some(format!("connection lost: {why}; nothing more is sent"));
+                }
+                LinkEvent::Status {
+                    level: Level::Error,
+                    msg,
+                } => {
+                    // Part of a motion refused (e.g. its gripper half): stop all of it.
+                    if self.execution.take().is_some()
+                        && let Some(link) = &mut self.link
+                    {
+                        link.stop();
+                    }
+                    self.message = Some(msg);
+                }
+                LinkEvent::Status { msg, .. } if msg.starts_with("motion stopped") => {
+                    self.execution = None;
+                    self.message = Some(msg);
+                }
+                LinkEvent::ServiceResult {
+                    id,
+                    success,
+                    message,
+                    ..
+                } if Some(&id) == self.pending_arm.as_ref() => {
+                    self.pending_arm = None;
+                    if success {
+                        self.send(now);
+                    } else {
+                        self.message = Some(format!("/umr/arm: {message}"));
+                    }
+                }
+                _ => {}
+            }
+        }
+        if let Some(e) = self.execution
+            && !e.teleop
+            && now.duration_since(e.started).as_secs_f64() >= e.duration_s + 0.1
+        {
+            self.execution = None;
+            self.executed += 1;
+            if let Some(link) = &mut self.link {
+                link.finish();
+            }
+        }
+        // The link stops commanding when the server stopped the motion or the link dropped.
+        if self.execution.is_some() && !self.link.as_ref().is_some_and(RobotLink::commanding) {
+            self.execution = None;
+        }
+    }
+
+    fn overlay(&self) -> Option<RobotOverlay> {
+        let preview = self.preview.as_ref()?;
+        let live = self
+            .link
+            .as_ref()
+            .and_then(|l| l.robot().base_from_ee)
+            .map(|p| preview.world_from_base * p);
+        Some(RobotOverlay {
+            path: preview
+                .trajectory
+                .points
+                .iter()
+                .map(|p| preview.world_from_base * p.base_from_ee)
+                .collect(),
+            accepted: preview.verdict.is_ok(),
+            live,
+        })
+    }
+
+    /// Draw the panel; `policy` is the Policy panel's Ego chunk and its frame.
+    pub fn ui(
+        &mut self,
+        state: &mut ViewerState,
+        policy: Option<(usize, Vec<Action>)>,
+        ui: &mut egui::Ui,
+    ) {
+        egui::CollapsingHeader::new("Robot")
+            .default_open(false)
+            .show(ui, |ui| self.body(state, policy, ui));
+    }
+
+    fn body(
+        &mut self,
+        state: &mut ViewerState,
+        policy: Option<(usize, Vec<Action>)>,
+        ui: &mut egui::Ui,
+    ) {
+        let now = Instant::now();
+        ui.horizontal(|ui| {
+            let label = ui.label("URL");
+            ui.add(egui::TextEdit::singleline(&mut self.url).desired_width(150.0))
+                .labelled_by(label.id);
+            if self.link.is_none() {
+                if ui.button("Connect").clicked() {
+                    self.connect(Some(ui.ctx()));
+                }
+            } else if ui.button("Disconnect").clicked() {
+                self.disconnect();
+            }
+        });
+        if self.link.is_none() {
+            ui.horizontal(|ui| {
+                let label = ui.label("token");
+                ui.add(
+                    egui::TextEdit::singleline(&mut self.token)
+                        .password(true)
+                        .desired_width(120.0),
+                )
+                .labelled_by(label.id);
+            });
+        }
+        let red = egui::Color32::from_rgb(230, 80, 80);
+        if let Some(message) = &self.message {
+            ui.colored_label(red, message);
+        }
+        let Some(link) = &self.link else {
+            ui.weak("start a robot with `umr robot`, or a ROS 2 robot behind rosbridge_server");
+            return;
+        };
+        match link.state() {
+            LinkState::Connecting => {
+                ui.horizontal(|ui| {
+                    ui.spinner();
+                    ui.label("connecting...");
+                });
+                return;
+            }
+            LinkState::Closed(why) => {
+                ui.colored_label(red, format!("disconnected: {why}"));
+                return;
+            }
+            LinkState::Connected => {}
+        }
+        self.state_ui(now, ui);
+        ui.separator();
+        self.preview_ui(state, policy, now, ui);
+    }
+
+    /// The robot's state, Stop, E-stop and arming.
+    fn state_ui(&mut self, now: Instant, ui: &mut egui::Ui) {
+        let Some(link) = &self.link else { return };
+        let robot = link.robot().clone();
+        let yes_no = |v: Option<bool>| v.map_or("?", |b| if b { "yes" } else { "no" });
+        ui.label(format!(
+            "armed {}, e-stop {}, round trip {}",
+            yes_no(robot.armed),
+            yes_no(robot.estopped),
+            link.round_trip().map_or("?".to_owned(), |d| format!(
+                "{:.1} ms",
+                d.as_secs_f64() * 1e3
+            ))
+        ));
+        if let Some(p) = robot.base_from_ee {
+            ui.label(format!(
+                "hand at ({:.3}, {:.3}, {:.3}) m in {:?}, gripper {:.2}",
+                p.translation.x,
+                p.translation.y,
+                p.translation.z,
+                robot.frame_id,
+                robot.gripper.unwrap_or(0.0)
+            ));
+        }
+        ui.horizontal(|ui| {
+            if ui.button("Stop").clicked() {
+                self.stop();
+            }
+            let estop =
+                egui::Button::new(egui::RichText::new("E-STOP (Esc)").color(egui::Color32::WHITE))
+                    .fill(egui::Color32::from_rgb(180, 30, 30));
+            if ui.add(estop).clicked() {
+                self.estop(now);
+            }
+        });
+        if let Some(link) = &mut self.link {
+            ui.horizontal(|ui| {
+                if robot.estopped == Some(true) {
+                    if ui.button("Clear e-stop").clicked() {
+                        link.clear_estop(now);
+                    }
+                } else if robot.armed == Some(true) {
+                    if ui.button("Disarm").clicked() {
+                        link.arm(false, now);
+                    }
+                } else if ui.button("Arm").clicked() {
+                    link.arm(true, now);
+                }
+            });
+        }
+    }
+
+    /// The preview's source and settings, Preview, Execute and Confirm, progress and statuses.
+    fn preview_ui(
+        &mut self,
+        state: &mut ViewerState,
+        policy: Option<(usize, Vec<Action>)>,
+        now: Instant,
+        ui: &mut egui::Ui,
+    ) {
+        let red = egui::Color32::from_rgb(230, 80, 80);
+        self.settings_ui(ui);
+        ui.horizontal(|ui| {
+            if ui.button("Preview").clicked() {
+                self.preview(state, policy);
+            }
+            let can_execute = self.preview.as_ref().is_some_and(|p| p.verdict.is_ok())
+                && self.execution.is_none();
+            if ui
+                .add_enabled(can_execute, egui::Button::new("Execute..."))
+                .clicked()
+            {
+                self.request_execute();
+            }
+        });
+        if let Some(preview) = &self.preview {
+            let what = match preview.source {
+                PreviewSource::Demonstration => "demonstration",
+                PreviewSource::Policy => "policy chunk",
+                PreviewSource::Teleop => "teleop target",
+            };
+            ui.label(format!(
+                "{what}: {} points, {:.2} s",
+                preview.trajectory.points.len(),
+                preview.trajectory.duration_s()
+            ));
+            match &preview.verdict {
+                Ok(()) => {
+                    ui.colored_label(
+                        egui::Color32::from_rgb(70, 200, 110),
+                        "safety check: ok (green path)",
+                    );
+                }
+                Err(why) => {
+                    ui.colored_label(red, format!("refused (red path): {why}"));
+                }
+            }
+        }
+        if self.confirming {
+            let (points, duration) = self.preview.as_ref().map_or((0, 0.0), |p| {
+                (p.trajectory.points.len(), p.trajectory.duration_s())
+            });
+            ui.label(format!(
+                "Send {points} points over {duration:.2} s to {}?",
+                self.url
+            ));
+            ui.horizontal(|ui| {
+                if ui.button("Confirm").clicked() {
+                    self.confirm(now);
+                }
+                if ui.button("Cancel").clicked() {
+                    self.cancel();
+                }
+            });
+        }
+        if let Some(progress) = self.progress(now) {
+            ui.add(egui::ProgressBar::new(progress as f32).text("executing"));
+        } else if self.execution.is_some() {
+            ui.label("teleoperating: Stop ends it");
+        }
+        if let Some(link) = &self.link {
+            for (level, msg) in link.statuses().rev().take(3) {
+                ui.weak(format!("{}: {msg}", level.as_str()));
+            }
+        }
+    }
+    /// The preview's source and its settings.
+    fn settings_ui(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            for (source, label) in [
+                (PreviewSource::Demonstration, "Demonstration"),
+                (PreviewSource::Policy, "Policy chunk"),
+                (PreviewSource::Teleop, "Teleop"),
+            ] {
+                if ui.selectable_label(self.source == source, label).clicked() {
+                    self.set_source(source);
+                }
+            }
+        });
+        match self.source {
+            PreviewSource::Teleop => {
+                ui.horizontal(|ui| {
+                    for (axis, value) in ["x", "y", "z"].iter().zip(&mut self.teleop_offset_cm) {
+                        ui.add(
+                            egui::DragValue::new(value)
+                                .range(-30.0..=30.0)
+                                .speed(0.2)
+                                .prefix(format!("{axis} "))
+                                .suffix(" cm"),
+                        );
+                    }
+                });
+            }
+            _ => {
+                ui.horizontal(|ui| {
+                    if self.source == PreviewSource::Demonstration {
+                        ui.add(
+                            egui::DragValue::new(&mut self.steps)
+                                .range(1..=1000)
+                                .prefix("steps "),
+                        );
+                    }
+                    ui.add(
+                        egui::DragValue::new(&mut self.time_scale)
+                            .range(0.1..=100.0)
+                            .speed(0.05)
+                            .prefix("time × "),
+                    );
+                });
+            }
+        }
+    }
+}
