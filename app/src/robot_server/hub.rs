@@ -9,7 +9,9 @@
 //! robot is.
 //!
 //! Command topics (`/umr/ee_trajectory`, `/umr/gripper_trajectory`, `/umr/teleop_target`) pass
-//! the gate ([`umr_core::robot::gate`]) and need a fresh heartbeat from their sender; whatever is
+//! the gate ([`umr_core::robot::gate`]) and need a fresh heartbeat from their sender (and, for a
+//! robot behind the gate, a pose reported in the last 500 ms); a robot behind the gate gets a
+//! teleop target as a stream of steps at the rate limits, one per control period; whatever is
 //! refused is answered with a `status` error and goes nowhere. Motion stops (the robot holds;
 //! an external robot gets an empty trajectory) when the commanding client's heartbeat is older
 //! than the timeout, when it disconnects, and on e-stop.
@@ -23,6 +25,7 @@ use umr_core::robot::gate::{Admitted, Gate};
 use umr_core::robot::json_fields::Field;
 use umr_core::robot::messages::{self, EeTrajectoryMsg, Header, PoseStamped, Stamp};
 use umr_core::robot::rosbridge::{Level, Op};
+use umr_core::robot::safety::teleop_step;
 use umr_core::robot::sim_robot::SimRobot;
 use umr_core::robot::topics;
 
@@ -72,6 +75,17 @@ struct PendingCall {
     provider: ClientId,
 }
 
+/// A teleop target approached one control period at a time for a robot behind the gate.
+#[derive(Debug, Clone)]
+struct TeleopStream {
+    target: umr_core::geometry::Pose,
+    commanded: umr_core::geometry::Pose,
+    frame_id: String,
+}
+
+/// Motion for an external robot needs a pose reported this recently.
+pub const MAX_ROBOT_POSE_AGE: Duration = Duration::from_millis(500);
+
 #[derive(Debug, Clone, Copy)]
 struct Commander {
     client: ClientId,
@@ -94,6 +108,10 @@ pub struct Hub {
     commander: Option<Commander>,
     last_tick: Option<Instant>,
     last_flags_sent: Option<(Instant, bool, bool)>,
+    /// When an external robot last reported its pose.
+    robot_pose_at: Option<Instant>,
+    /// An external robot's teleoperation, streamed at the rate limits by the tick.
+    teleop: Option<TeleopStream>,
     stats: HubStats,
 }
 
@@ -162,6 +180,8 @@ impl Hub {
             commander: None,
             last_tick: None,
             last_flags_sent: None,
+            robot_pose_at: None,
+            teleop: None,
             stats: HubStats::default(),
         }
     }
@@ -449,6 +469,7 @@ impl Hub {
             topics::EE_STATE => match PoseStamped::read(&field) {
                 Ok(state) => {
                     self.gate.set_robot_pose(state.pose, &state.header.frame_id);
+                    self.robot_pose_at = Some(now);
                     self.relay(topic, &msg);
                 }
                 Err(e) => self.refuse(client, id, topic, &e.to_string()),
@@ -495,30 +516,7 @@ impl Hub {
             self.stop_motion("stop requested");
             return;
         }
-        let fresh = self
-            .clients
-            .get(&client)
-            .and_then(|c| c.last_heartbeat)
-            .is_some_and(|t| now.saturating_duration_since(t) <= self.config.heartbeat_timeout);
-        if !fresh {
-            let why = format!(
-                "no heartbeat on {} from this client in the last {} ms: publish it at 10 Hz or more while commanding",
-                topics::HEARTBEAT,
-                self.config.heartbeat_timeout.as_millis()
-            );
-            self.refuse(client, id, topic, &why);
-            return;
-        }
-        if let Some(c) = self.commander
-            && c.client != client
-            && self.motion_active(now)
-        {
-            self.refuse(
-                client,
-                id,
-                topic,
-                "another client is commanding the robot; stop it first",
-            );
+        if !self.may_command(client, id, topic, now) {
             return;
         }
         self.stats.admitted += 1;
@@ -558,11 +556,78 @@ impl Hub {
                 });
                 if let Some(sim) = &mut self.sim {
                     sim.teleop(target.pose);
+                    target.to_json()
+                } else {
+                    // The robot behind the gate gets the target one control period's step at a
+                    // time (from the tick), never the jump.
+                    let commanded = self
+                        .teleop
+                        .as_ref()
+                        .map(|t| t.commanded)
+                        .or_else(|| self.gate.robot_pose().copied())
+                        .unwrap_or(target.pose);
+                    self.teleop = Some(TeleopStream {
+                        target: target.pose,
+                        commanded,
+                        frame_id: target.header.frame_id,
+                    });
+                    return;
                 }
-                target.to_json()
             }
         };
         self.relay(topic, &relayed);
+    }
+
+    /// Whether `client` may command now: a fresh heartbeat, a robot that still reports (behind
+    /// the gate), and no other client's motion under way; refuses otherwise.
+    fn may_command(
+        &mut self,
+        client: ClientId,
+        id: Option<&str>,
+        topic: &str,
+        now: Instant,
+    ) -> bool {
+        let fresh = self
+            .clients
+            .get(&client)
+            .and_then(|c| c.last_heartbeat)
+            .is_some_and(|t| now.saturating_duration_since(t) <= self.config.heartbeat_timeout);
+        if !fresh {
+            let why = format!(
+                "no heartbeat on {} from this client in the last {} ms: publish it at 10 Hz or more while commanding",
+                topics::HEARTBEAT,
+                self.config.heartbeat_timeout.as_millis()
+            );
+            self.refuse(client, id, topic, &why);
+            return false;
+        }
+        if self.sim.is_none()
+            && let Some(age) = self
+                .robot_pose_at
+                .map(|t| now.saturating_duration_since(t))
+                .filter(|age| *age > MAX_ROBOT_POSE_AGE)
+        {
+            let why = format!(
+                "the robot's last /umr/ee_state is {} ms old (more than {} ms): is the robot still there?",
+                age.as_millis(),
+                MAX_ROBOT_POSE_AGE.as_millis()
+            );
+            self.refuse(client, id, topic, &why);
+            return false;
+        }
+        if let Some(c) = self.commander
+            && c.client != client
+            && self.motion_active(now)
+        {
+            self.refuse(
+                client,
+                id,
+                topic,
+                "another client is commanding the robot; stop it first",
+            );
+            return false;
+        }
+        true
     }
 
     /// Whether the current commander's motion is still under way.
@@ -584,6 +649,7 @@ impl Hub {
     /// Stop all motion: the simulated robot holds, an external robot gets an empty trajectory.
     fn stop_motion(&mut self, reason: &str) {
         self.stats.stops += 1;
+        self.teleop = None;
         if let Some(sim) = &mut self.sim {
             sim.hold();
         }
@@ -774,6 +840,18 @@ impl Hub {
             } else if !alive {
                 self.stop_motion("the commanding client's heartbeat stopped");
             }
+        }
+        if let Some(stream) = &mut self.teleop {
+            stream.commanded =
+                teleop_step(&stream.commanded, &stream.target, dt_s, self.gate.limits());
+            let step = PoseStamped {
+                header: Header {
+                    stamp: Stamp { seconds: 0.0 },
+                    frame_id: stream.frame_id.clone(),
+                },
+                pose: stream.commanded,
+            };
+            self.relay(topics::TELEOP_TARGET, &step.to_json());
         }
         if let Some(sim) = &mut self.sim {
             sim.step(dt_s);
@@ -981,5 +1059,98 @@ mod tests {
                 .iter()
                 .any(|m| m.contains("cannot be taken over"))
         );
+    }
+
+    #[test]
+    fn a_robot_behind_the_gate_gets_teleop_as_rate_limited_steps_and_a_stale_pose_refuses_motion() {
+        let mut hub = Hub::new(ServerConfig {
+            simulate: false,
+            ..ServerConfig::default()
+        });
+        let (robot, robot_box) = hub.connect();
+        let (app, app_box) = hub.connect();
+        let t0 = Instant::now();
+        hub.handle_text(
+            robot,
+            &json!({"op": "subscribe", "topic": topics::TELEOP_TARGET, "queue_length": 1000})
+                .to_string(),
+            t0,
+        );
+        let home = umr_core::geometry::Pose::translation(0.4, 0.0, 0.3);
+        let state = PoseStamped {
+            header: Header {
+                stamp: Stamp { seconds: 0.0 },
+                frame_id: "base".into(),
+            },
+            pose: home,
+        };
+        hub.handle_text(
+            robot,
+            &json!({"op": "publish", "topic": topics::EE_STATE, "msg": state.to_json()})
+                .to_string(),
+            t0,
+        );
+        arm(&mut hub, app, t0);
+        beat(&mut hub, app, t0);
+        let target = PoseStamped {
+            pose: umr_core::geometry::Pose::translation(0.5, 0.0, 0.3),
+            ..state.clone()
+        };
+        hub.handle_text(
+            app,
+            &json!({"op": "publish", "topic": topics::TELEOP_TARGET, "msg": target.to_json()})
+                .to_string(),
+            t0,
+        );
+        assert_eq!(hub.stats().admitted, 1, "{:?}", texts(&app_box));
+        assert!(
+            texts(&robot_box)
+                .iter()
+                .all(|m| !m.contains("teleop_target")),
+            "never the jump"
+        );
+        let mut t = t0;
+        let mut x = 0.4;
+        for _ in 0..8 {
+            t += Duration::from_millis(10);
+            beat(&mut hub, app, t);
+            hub.tick(t);
+            let sent = texts(&robot_box);
+            let last: Value =
+                serde_json::from_str(sent.iter().rfind(|m| m.contains("teleop_target")).unwrap())
+                    .unwrap();
+            let next_x = last["msg"]["pose"]["position"]["x"].as_f64().unwrap();
+            assert!(
+                (next_x - x - 0.0025).abs() < 1e-9,
+                "one 0.25 m/s step per 10 ms: {x} -> {next_x}"
+            );
+            x = next_x;
+        }
+        // The robot stops reporting: after 500 ms, no new motion is admitted.
+        let late = t + Duration::from_millis(600);
+        beat(&mut hub, app, late);
+        let trajectory = EeTrajectoryMsg {
+            header: Header {
+                stamp: Stamp { seconds: 0.0 },
+                frame_id: "base".into(),
+            },
+            points: vec![
+                EePoint {
+                    time_s: 0.0,
+                    pose: home,
+                },
+                EePoint {
+                    time_s: 1.0,
+                    pose: home,
+                },
+            ],
+        };
+        hub.handle_text(
+            app,
+            &json!({"op": "publish", "topic": topics::EE_TRAJECTORY, "msg": trajectory.to_json()})
+                .to_string(),
+            late,
+        );
+        assert!(texts(&app_box).iter().any(|m| m.contains("ms old")));
     }
 }
