@@ -105,12 +105,26 @@ fn data(v: &Value) -> &Value {
     }
 }
 
-fn throughput(url: &str, subscribe: Option<Value>, total: u64) -> (f64, bool) {
+/// The subscriber's socket, subscribed (`umr robot`) or not (the forwarder).
+fn subscriber(url: &str, subscribe: Option<&Value>) -> Socket {
     let mut sub = connect(url);
-    if let Some(s) = &subscribe {
+    if let Some(s) = subscribe {
         sub.send(Message::text(s.to_string())).unwrap();
     }
     std::thread::sleep(Duration::from_millis(100));
+    sub
+}
+
+/// The producer's socket, with `/bench` advertised.
+fn producer(url: &str) -> Socket {
+    let mut producer = connect(url);
+    let advertise = json!({"op": "advertise", "topic": "/bench", "type": "std_msgs/msg/UInt64"});
+    producer.send(Message::text(advertise.to_string())).unwrap();
+    producer
+}
+
+fn throughput(url: &str, subscribe: Option<Value>, total: u64) -> (f64, bool) {
+    let mut sub = subscriber(url, subscribe.as_ref());
     let received = Arc::new(AtomicU64::new(0));
     let counter = Arc::clone(&received);
     let reader = std::thread::spawn(move || {
@@ -122,13 +136,7 @@ fn throughput(url: &str, subscribe: Option<Value>, total: u64) -> (f64, bool) {
         }
         in_order
     });
-    let mut producer = connect(url);
-    producer
-        .send(Message::text(
-            json!({"op": "advertise", "topic": "/bench", "type": "std_msgs/msg/UInt64"})
-                .to_string(),
-        ))
-        .unwrap();
+    let mut producer = producer(url);
     let start = Instant::now();
     for i in 0..total {
         let wait = Instant::now();
@@ -152,11 +160,7 @@ fn throughput(url: &str, subscribe: Option<Value>, total: u64) -> (f64, bool) {
 }
 
 fn latency(url: &str, subscribe: Option<Value>, samples: usize) -> (f64, f64) {
-    let mut sub = connect(url);
-    if let Some(s) = &subscribe {
-        sub.send(Message::text(s.to_string())).unwrap();
-    }
-    std::thread::sleep(Duration::from_millis(100));
+    let mut sub = subscriber(url, subscribe.as_ref());
     let epoch = Instant::now();
     let reader = std::thread::spawn(move || {
         let mut latencies_ms = Vec::with_capacity(samples);
@@ -168,13 +172,7 @@ fn latency(url: &str, subscribe: Option<Value>, samples: usize) -> (f64, f64) {
         }
         latencies_ms
     });
-    let mut producer = connect(url);
-    producer
-        .send(Message::text(
-            json!({"op": "advertise", "topic": "/bench", "type": "std_msgs/msg/UInt64"})
-                .to_string(),
-        ))
-        .unwrap();
+    let mut producer = producer(url);
     let mut next = Instant::now();
     for _ in 0..samples {
         next += Duration::from_millis(10);

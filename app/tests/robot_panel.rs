@@ -44,8 +44,11 @@ fn step_until(
 
 #[test]
 fn preview_then_confirm_then_execute_then_e_stop_then_a_dropped_link() {
+    // This test is about the panel's flow; the heartbeat's timing is tested on the server
+    // (tests/tests/robot_link.rs). A loaded CI machine can leave 100 ms between two UI steps.
     let server = RobotServer::start(ServerConfig {
         listen: "127.0.0.1:0".parse().unwrap(),
+        heartbeat_timeout: Duration::from_secs(1),
         ..ServerConfig::default()
     })
     .unwrap();
@@ -64,6 +67,12 @@ fn preview_then_confirm_then_execute_then_e_stop_then_a_dropped_link() {
         s.position_m.is_some() && s.armed.is_some() && s.estopped.is_some()
     });
     harness.get_by_label_contains("armed no, e-stop no");
+    // The live hand is drawn before any preview, on the demonstration's hand at this frame.
+    harness.step();
+    let connected = harness.state().state().robot_overlay().cloned().unwrap();
+    assert!(connected.path.is_empty());
+    let c = harness.state().state().episode().unwrap().world_from_ee()[0];
+    assert!(se3::translation_distance_m(&connected.live.unwrap(), &c) < 1e-9);
 
     harness.get_by_label("Preview").click();
     // The click is handled in this frame; the overlay follows at the next.
@@ -142,6 +151,16 @@ fn preview_then_confirm_then_execute_then_e_stop_then_a_dropped_link() {
 
 /// Teleop: a target 5 cm up (the default offset), then I moves it 1 cm along x, sent at once.
 fn teleop_up_then_nudge(harness: &mut Harness<'static, ViewerApp>, server: &RobotServer) {
+    // The trajectory's last millimetre may still be under way on the server's clock.
+    let start = Instant::now();
+    while server.with_hub(|h| h.sim().unwrap().moving()) {
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "the robot did not settle"
+        );
+        harness.step();
+        std::thread::sleep(Duration::from_millis(5));
+    }
     harness.get_by_label("Teleop").click();
     harness.step();
     harness.get_by_label("Preview").click();
@@ -152,8 +171,10 @@ fn teleop_up_then_nudge(harness: &mut Harness<'static, ViewerApp>, server: &Robo
     let here = || server.with_hub(|h| h.sim().unwrap().base_from_ee().translation.vector);
     let before = here();
     let up = before + nalgebra::Vector3::new(0.0, 0.0, 0.05);
+    // The offset is from the hand's pose as the panel last heard it, which may trail the server's
+    // by a message: within a millimetre of 5 cm up.
     let start = Instant::now();
-    while (here() - up).norm() > 1e-6 {
+    while (here() - up).norm() > 1e-3 || server.with_hub(|h| h.sim().unwrap().moving()) {
         assert!(
             start.elapsed() < Duration::from_secs(10),
             "teleop did not reach {up:?}: {:?}",
@@ -162,8 +183,9 @@ fn teleop_up_then_nudge(harness: &mut Harness<'static, ViewerApp>, server: &Robo
         harness.step();
         std::thread::sleep(Duration::from_millis(5));
     }
+    let reached = here();
     harness.key_press(egui::Key::I);
-    let over = up + nalgebra::Vector3::new(0.01, 0.0, 0.0);
+    let over = reached + nalgebra::Vector3::new(0.01, 0.0, 0.0);
     let start = Instant::now();
     while (here() - over).norm() > 1e-6 {
         assert!(

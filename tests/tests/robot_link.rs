@@ -1,6 +1,7 @@
 //! The robot link end to end: `umr robot`'s server on a free loopback port, driven by the app's
 //! own client (`umr replay`), by a raw WebSocket client for the faults, and by roslibpy (in the
-//! venv, `--ignored`).
+//! venv, `--ignored`). The soak is `robot_soak.rs`: a test binary of its own, so that its load
+//! never delays these tests' heartbeats.
 
 #![allow(
     clippy::unwrap_used,
@@ -9,20 +10,17 @@
     clippy::needless_pass_by_value
 )]
 
-use std::net::TcpStream;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
-use tungstenite::stream::MaybeTlsStream;
-use tungstenite::{Message, WebSocket};
 use umr_app::commands::replay::{self, ReplayOptions};
 use umr_app::robot_server::{RobotServer, ServerConfig};
 use umr_core::geometry::Pose;
 use umr_core::robot::messages::{EePoint, EeTrajectoryMsg, Header, Stamp};
 use umr_core::robot::topics;
+use umr_tests::rosbridge_client::Raw;
 
 fn server(config: ServerConfig) -> RobotServer {
     RobotServer::start(ServerConfig {
@@ -38,89 +36,6 @@ fn sim_pose(server: &RobotServer) -> Pose {
 
 fn sample() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/sample_lift.npz")
-}
-
-/// A blocking rosbridge client for the tests.
-struct Raw {
-    ws: WebSocket<MaybeTlsStream<TcpStream>>,
-    seen: Vec<Value>,
-}
-
-impl Raw {
-    fn connect(url: &str) -> Self {
-        let (mut ws, _) = tungstenite::connect(url).unwrap();
-        if let MaybeTlsStream::Plain(s) = ws.get_mut() {
-            s.set_read_timeout(Some(Duration::from_millis(5))).unwrap();
-        }
-        Self {
-            ws,
-            seen: Vec::new(),
-        }
-    }
-
-    fn send(&mut self, v: &Value) {
-        self.send_text(&v.to_string());
-    }
-
-    fn send_text(&mut self, text: &str) {
-        self.ws.send(Message::text(text)).unwrap();
-    }
-
-    /// Read until `pred` matches a message or `timeout` passes; `None` also when closed.
-    fn wait(&mut self, timeout: Duration, pred: impl Fn(&Value) -> bool) -> Option<Value> {
-        let start = Instant::now();
-        while start.elapsed() < timeout {
-            match self.ws.read() {
-                Ok(Message::Text(t)) => {
-                    let v: Value = serde_json::from_str(t.as_str()).unwrap();
-                    self.seen.push(v.clone());
-                    if pred(&v) {
-                        return Some(v);
-                    }
-                }
-                Ok(_) => {}
-                Err(tungstenite::Error::Io(e))
-                    if matches!(
-                        e.kind(),
-                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                    ) => {}
-                Err(_) => return None,
-            }
-        }
-        None
-    }
-
-    fn status_containing(&mut self, needle: &str) -> Option<String> {
-        let needle = needle.to_owned();
-        self.wait(Duration::from_secs(3), |v| {
-            v["op"] == "status" && v["msg"].as_str().is_some_and(|m| m.contains(&needle))
-        })
-        .map(|v| v["msg"].as_str().unwrap_or_default().to_owned())
-    }
-
-    fn call(&mut self, service: &str, args: Value) -> Value {
-        let id = format!("call_{service}");
-        self.send(&json!({"op": "call_service", "service": service, "args": args, "id": id}));
-        self.wait(Duration::from_secs(3), |v| {
-            v["op"] == "service_response" && v["id"] == id.as_str()
-        })
-        .unwrap_or_else(|| panic!("no answer from {service}"))
-    }
-
-    fn beat(&mut self) {
-        self.send(&json!({"op": "publish", "topic": topics::HEARTBEAT, "msg": {"data": 1}}));
-    }
-
-    fn publish(&mut self, topic: &str, msg: Value) {
-        self.send(&json!({"op": "publish", "topic": topic, "msg": msg}));
-    }
-
-    /// Whether the connection is still answered.
-    fn alive(&mut self) -> bool {
-        self.send(&json!({"op": "call_service", "service": topics::GET_TIME, "id": "alive"}));
-        self.wait(Duration::from_secs(3), |v| v["id"] == "alive")
-            .is_some()
-    }
 }
 
 /// A trajectory from `start`: `points` steps of `step_m` along x, `dt_s` apart.
@@ -404,55 +319,6 @@ fn a_slow_consumer_costs_its_queue_length_and_keeps_the_newest() {
         received.len() as u64 + dropped,
         total,
         "every message was either delivered or counted as dropped"
-    );
-}
-
-#[test]
-fn soak_100k_sequenced_messages_arrive_all_in_order() {
-    let server = server(ServerConfig {
-        simulate: false,
-        ..ServerConfig::default()
-    });
-    let total: u64 = 100_000;
-    let received = Arc::new(AtomicU64::new(0));
-    let mut consumer = Raw::connect(&server.url());
-    consumer.send(&json!({"op": "subscribe", "topic": "/soak", "type": "std_msgs/msg/UInt64", "queue_length": 1000}));
-    std::thread::sleep(Duration::from_millis(100));
-    let counter = Arc::clone(&received);
-    let reader = std::thread::spawn(move || {
-        let mut expected = 0;
-        let mut out_of_order = 0;
-        while expected < total {
-            let Some(v) = consumer.wait(Duration::from_secs(10), |v| v["topic"] == "/soak") else {
-                break;
-            };
-            consumer.seen.clear();
-            if v["msg"]["data"].as_u64() != Some(expected) {
-                out_of_order += 1;
-            }
-            expected += 1;
-            counter.store(expected, Ordering::Relaxed);
-        }
-        (expected, out_of_order)
-    });
-    let mut producer = Raw::connect(&server.url());
-    producer.send(&json!({"op": "advertise", "topic": "/soak", "type": "std_msgs/msg/UInt64"}));
-    let start = Instant::now();
-    for i in 0..total {
-        // Keep the consumer keeping up: at most 500 in flight.
-        while i - received.load(Ordering::Relaxed) > 500 {
-            std::thread::yield_now();
-        }
-        producer.send(&json!({"op": "publish", "topic": "/soak", "msg": {"data": i}}));
-    }
-    let (got, out_of_order) = reader.join().unwrap();
-    let elapsed = start.elapsed();
-    assert_eq!((got, out_of_order), (total, 0), "lost or reordered");
-    assert_eq!(server.stats().dropped, 0);
-    println!(
-        "soak: {total} messages in {:.2} s, {:.0} messages/s",
-        elapsed.as_secs_f64(),
-        total as f64 / elapsed.as_secs_f64()
     );
 }
 

@@ -8,7 +8,8 @@
 //! offset from the robot's pose. The path is drawn in W through the anchor
 //! `world_from_base = C_t · (base_from_ee_now)⁻¹`, which puts the robot's hand on the
 //! demonstration's end-effector at the previewed frame; the robot's live pose is drawn through
-//! the same anchor, so execution can be watched against the demonstration.
+//! the same anchor, so execution can be watched against the demonstration. Before the first
+//! preview the anchor is taken at the frame shown when the robot's pose first arrives.
 //!
 //! In Teleop, I/K, J/L and U/O move the target ±1 cm along the base's x, y and z (also the
 //! drag values); while teleoperating, each move is sent at once.
@@ -96,6 +97,8 @@ pub struct RobotPanel {
     time_scale: f64,
     teleop_offset_cm: [f64; 3],
     preview: Option<Preview>,
+    /// `world_from_base`: where the robot is drawn in W (see the module docs).
+    anchor: Option<Pose>,
     confirming: bool,
     pending_arm: Option<String>,
     execution: Option<Execution>,
@@ -114,6 +117,7 @@ impl Default for RobotPanel {
             time_scale: 2.0,
             teleop_offset_cm: [0.0, 0.0, 5.0],
             preview: None,
+            anchor: None,
             confirming: false,
             pending_arm: None,
             execution: None,
@@ -169,6 +173,7 @@ impl RobotPanel {
             link.stop();
         }
         self.link = None;
+        self.anchor = None;
         self.execution = None;
         self.confirming = false;
         self.pending_arm = None;
@@ -218,6 +223,7 @@ impl RobotPanel {
         self.confirming = false;
         match self.build(state, policy) {
             Ok(preview) => {
+                self.anchor = Some(preview.world_from_base);
                 self.preview = Some(preview);
                 self.message = None;
             }
@@ -424,6 +430,7 @@ impl RobotPanel {
         if self.link.is_some() {
             ctx.request_repaint_after(REPAINT);
         }
+        self.anchor_on_first_pose(state);
         state.set_robot_overlay(self.overlay());
     }
 
@@ -521,22 +528,39 @@ impl RobotPanel {
     }
 
     fn overlay(&self) -> Option<RobotOverlay> {
-        let preview = self.preview.as_ref()?;
+        let world_from_base = self.anchor?;
         let live = self
             .link
             .as_ref()
             .and_then(|l| l.robot().base_from_ee)
-            .map(|p| preview.world_from_base * p);
+            .map(|p| world_from_base * p);
+        let preview = self.preview.as_ref();
         Some(RobotOverlay {
-            path: preview
-                .trajectory
-                .points
-                .iter()
-                .map(|p| preview.world_from_base * p.base_from_ee)
-                .collect(),
-            accepted: preview.verdict.is_ok(),
+            path: preview.map_or_else(Vec::new, |p| {
+                p.trajectory
+                    .points
+                    .iter()
+                    .map(|q| world_from_base * q.base_from_ee)
+                    .collect()
+            }),
+            accepted: preview.is_some_and(|p| p.verdict.is_ok()),
             live,
         })
+    }
+
+    /// Until a preview sets it, anchor the robot at the frame shown when its pose first came,
+    /// so its live hand is drawn from the start.
+    fn anchor_on_first_pose(&mut self, state: &ViewerState) {
+        if self.anchor.is_some() {
+            return;
+        }
+        let pose = self.link.as_ref().and_then(|l| l.robot().base_from_ee);
+        let c = state
+            .episode()
+            .and_then(|e| e.world_from_ee().get(state.frame()).copied());
+        if let (Some(base_from_ee), Some(c)) = (pose, c) {
+            self.anchor = Some(c * base_from_ee.inverse());
+        }
     }
 
     /// Draw the panel; `policy` is the Policy panel's Ego chunk and its frame.

@@ -241,30 +241,15 @@ impl EeTrajectoryMsg {
     /// # Errors
     /// A joint name other than `["ee"]`, a point without exactly one transform, or a bad field.
     pub fn read(field: &Field<'_>) -> Result<Self, FieldError> {
-        field.object()?;
-        let header = Header::read(&field.get("header"))?;
-        let names_field = field.get("joint_names");
-        let names = names_field.items()?;
-        let points_field = field.get("points");
-        let point_fields = points_field.items()?;
-        if !point_fields.is_empty() && (names.len() != 1 || names[0].str()? != "ee") {
-            return Err(names_field.error("must be [\"ee\"]"));
-        }
-        let mut points = Vec::with_capacity(point_fields.len());
-        for p in &point_fields {
-            let transforms_field = p.get("transforms");
-            let transforms = transforms_field.items()?;
-            if transforms.len() != 1 {
-                return Err(transforms_field.error(format!(
-                    "must hold one transform (joint \"ee\"), not {}",
-                    transforms.len()
-                )));
-            }
-            points.push(EePoint {
+        let (header, points) = read_single_joint(field, "ee", |p| {
+            let pose = only_item(&p.get("transforms"), "transform (joint \"ee\")", |t| {
+                read_pose(t, "translation", "rotation")
+            })?;
+            Ok(EePoint {
                 time_s: Stamp::read(&p.get("time_from_start"))?.seconds,
-                pose: read_pose(&transforms[0], "translation", "rotation")?,
-            });
-        }
+                pose,
+            })
+        })?;
         Ok(Self { header, points })
     }
 
@@ -311,36 +296,20 @@ impl GripperTrajectoryMsg {
     /// # Errors
     /// A joint name other than `["gripper"]`, a position outside `[0, 1]`, or a bad field.
     pub fn read(field: &Field<'_>) -> Result<Self, FieldError> {
-        field.object()?;
-        let header = Header::read(&field.get("header"))?;
-        let names_field = field.get("joint_names");
-        let names = names_field.items()?;
-        let points_field = field.get("points");
-        let point_fields = points_field.items()?;
-        if !point_fields.is_empty() && (names.len() != 1 || names[0].str()? != "gripper") {
-            return Err(names_field.error("must be [\"gripper\"]"));
-        }
-        let mut points = Vec::with_capacity(point_fields.len());
-        for p in &point_fields {
-            let positions_field = p.get("positions");
-            let positions = positions_field.items()?;
-            if positions.len() != 1 {
-                return Err(positions_field.error(format!(
-                    "must hold one position (joint \"gripper\"), not {}",
-                    positions.len()
-                )));
-            }
-            let closed = positions[0].f64()?;
-            if !(0.0..=1.0).contains(&closed) {
-                return Err(
-                    positions[0].error(format!("{closed} is outside 0 (open) ..= 1 (closed)"))
-                );
-            }
-            points.push(GripperPoint {
+        let (header, points) = read_single_joint(field, "gripper", |p| {
+            let closed = only_item(&p.get("positions"), "position (joint \"gripper\")", |q| {
+                let closed = q.f64()?;
+                if (0.0..=1.0).contains(&closed) {
+                    Ok(closed)
+                } else {
+                    Err(q.error(format!("{closed} is outside 0 (open) ..= 1 (closed)")))
+                }
+            })?;
+            Ok(GripperPoint {
                 time_s: Stamp::read(&p.get("time_from_start"))?.seconds,
                 closed,
-            });
-        }
+            })
+        })?;
         Ok(Self { header, points })
     }
 
@@ -361,6 +330,42 @@ impl GripperTrajectoryMsg {
             })
             .collect();
         json!({"header": self.header.to_json(), "joint_names": ["gripper"], "points": points})
+    }
+}
+
+/// Read a single-joint trajectory (`MultiDOFJointTrajectory` or `JointTrajectory`): its header,
+/// and each point through `read_point`; `joint_names` must be `[joint]` unless it has no points.
+fn read_single_joint<T>(
+    field: &Field<'_>,
+    joint: &str,
+    read_point: impl Fn(&Field<'_>) -> Result<T, FieldError>,
+) -> Result<(Header, Vec<T>), FieldError> {
+    field.object()?;
+    let header = Header::read(&field.get("header"))?;
+    let names_field = field.get("joint_names");
+    let names = names_field.items()?;
+    let points_field = field.get("points");
+    let point_fields = points_field.items()?;
+    if !point_fields.is_empty() && (names.len() != 1 || names[0].str()? != joint) {
+        return Err(names_field.error(format!("must be [\"{joint}\"]")));
+    }
+    let points = point_fields
+        .iter()
+        .map(read_point)
+        .collect::<Result<_, _>>()?;
+    Ok((header, points))
+}
+
+/// Read the one element of the array `list` (one per joint, and there is one joint).
+fn only_item<T>(
+    list: &Field<'_>,
+    what: &str,
+    read: impl FnOnce(&Field<'_>) -> Result<T, FieldError>,
+) -> Result<T, FieldError> {
+    let items = list.items()?;
+    match items.as_slice() {
+        [item] => read(item),
+        _ => Err(list.error(format!("must hold one {what}, not {}", items.len()))),
     }
 }
 
