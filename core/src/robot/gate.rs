@@ -10,7 +10,7 @@ use serde_json::Value;
 
 use super::json_fields::{Field, FieldError};
 use super::messages::{EeTrajectoryMsg, GripperTrajectoryMsg, PoseStamped};
-use super::safety::{SafetyLimits, Violation, check_trajectory};
+use super::safety::{SafetyLimits, Violation, check_times, check_trajectory};
 use super::topics;
 use super::trajectory::{Trajectory, TrajectoryPoint};
 use crate::geometry::Pose;
@@ -166,24 +166,7 @@ impl Gate {
                     return Ok(Admitted::GripperTrajectory(traj));
                 }
                 self.ready(&traj.header.frame_id)?;
-                if let Some(first) = traj.points.first()
-                    && first.time_s.abs() > 1e-9
-                {
-                    return Err(Violation::FirstTimeNotZero {
-                        time_s: first.time_s,
-                    }
-                    .into());
-                }
-                for (index, pair) in traj.points.windows(2).enumerate() {
-                    if pair[1].time_s <= pair[0].time_s {
-                        return Err(Violation::TimeNotIncreasing {
-                            index: index + 1,
-                            time_s: pair[1].time_s,
-                            previous_s: pair[0].time_s,
-                        }
-                        .into());
-                    }
-                }
+                check_times(traj.points.iter().map(|p| p.time_s))?;
                 Ok(Admitted::GripperTrajectory(traj))
             }
             topics::TELEOP_TARGET => {

@@ -268,7 +268,7 @@ impl EeTrajectoryMsg {
                 })
             })
             .collect();
-        json!({"header": self.header.to_json(), "joint_names": ["ee"], "points": points})
+        single_joint_json(&self.header, "ee", &points)
     }
 }
 
@@ -329,7 +329,7 @@ impl GripperTrajectoryMsg {
                 })
             })
             .collect();
-        json!({"header": self.header.to_json(), "joint_names": ["gripper"], "points": points})
+        single_joint_json(&self.header, "gripper", &points)
     }
 }
 
@@ -354,6 +354,11 @@ fn read_single_joint<T>(
         .map(read_point)
         .collect::<Result<_, _>>()?;
     Ok((header, points))
+}
+
+/// A single-joint trajectory's JSON around its points' JSON.
+fn single_joint_json(header: &Header, joint: &str, points: &[Value]) -> Value {
+    json!({"header": header.to_json(), "joint_names": [joint], "points": points})
 }
 
 /// Read the one element of the array `list` (one per joint, and there is one joint).

@@ -276,11 +276,7 @@ pub fn check_trajectory(
             return Err(Violation::NotFinite { index });
         }
     }
-    if first.time_s.abs() > 1e-9 {
-        return Err(Violation::FirstTimeNotZero {
-            time_s: first.time_s,
-        });
-    }
+    check_times(points.iter().map(|p| p.time_s))?;
     let distance_m = se3::translation_distance_m(&first.base_from_ee, base_from_ee_now);
     let angle_rad = se3::rotation_distance_rad(&first.base_from_ee, base_from_ee_now);
     if distance_m > limits.start_tolerance_m || angle_rad > limits.start_tolerance_rad {
@@ -309,14 +305,8 @@ pub fn check_trajectory(
             continue;
         }
         let before = &points[index - 1];
+        // Positive: `check_times` passed.
         let dt = p.time_s - before.time_s;
-        if dt <= 0.0 {
-            return Err(Violation::TimeNotIncreasing {
-                index,
-                time_s: p.time_s,
-                previous_s: before.time_s,
-            });
-        }
         let velocity = (position - before.base_from_ee.translation.vector) / dt;
         let rate = se3::rotation_distance_rad(&before.base_from_ee, &p.base_from_ee) / dt;
         let over = |quantity, value: f64, limit: f64, unit| {
@@ -352,6 +342,30 @@ pub fn check_trajectory(
             }
         }
         previous = Some((velocity, rate, dt));
+    }
+    Ok(())
+}
+
+/// Check a trajectory's times (the end-effector's or the gripper's): the first at 0, each after
+/// the one before.
+///
+/// # Errors
+/// [`Violation::FirstTimeNotZero`] or [`Violation::TimeNotIncreasing`], naming the point.
+pub fn check_times(times_s: impl IntoIterator<Item = f64>) -> Result<(), Violation> {
+    let mut previous: Option<f64> = None;
+    for (index, time_s) in times_s.into_iter().enumerate() {
+        match previous {
+            None if time_s.abs() > 1e-9 => return Err(Violation::FirstTimeNotZero { time_s }),
+            Some(previous_s) if time_s <= previous_s => {
+                return Err(Violation::TimeNotIncreasing {
+                    index,
+                    time_s,
+                    previous_s,
+                });
+            }
+            _ => {}
+        }
+        previous = Some(time_s);
     }
     Ok(())
 }
