@@ -6,6 +6,10 @@ cd "$(dirname "$0")/.."
 
 step() { printf '\n==> %s\n' "$*"; }
 
+# A clean build gains nothing from incremental compilation, whose caches would double the
+# disk the debug build needs (CI's disk is small).
+export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
+
 step "prerequisites"
 if command -v rustup >/dev/null 2>&1; then
     rustup component add rustfmt clippy >/dev/null
