@@ -38,6 +38,11 @@ UMR_PYTHON="$(scripts/python-env.sh)"
 export UMR_PYTHON
 echo "python: $UMR_PYTHON ($("$UMR_PYTHON" --version))"
 
+# The robosuite integration's own venv (integrations/robosuite/setup.sh: OSMesa, pinned robosuite).
+UMR_ROBOSUITE_PYTHON="$(integrations/robosuite/setup.sh)"
+export UMR_ROBOSUITE_PYTHON
+echo "robosuite python: $UMR_ROBOSUITE_PYTHON"
+
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
@@ -57,7 +62,7 @@ step "browser build with the test hooks (web/build.sh: wasm-bindgen-cli at the C
 site="$PWD/target/site"
 web/build.sh --test-hooks "$site"
 
-step "tests that need the site or the venv (headless Chromium, numpy)"
+step "tests that need the site or the venvs (headless Chromium, numpy, robosuite)"
 # --workspace keeps the feature set of the test step above, so nothing is rebuilt.
 UMR_WEB_DIST="$site" cargo test --workspace --locked -- --ignored --nocapture
 

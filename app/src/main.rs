@@ -77,6 +77,10 @@ fn run(cli: Cli) -> Result<String> {
             let stop = umr_app::cli::stop_on_ctrl_c();
             commands::replay::run(&args.try_into()?, &stop)?
         }
+        Some(Command::Drive(args)) => {
+            let stop = umr_app::cli::stop_on_ctrl_c();
+            commands::drive::run(&args.try_into()?, &stop)?
+        }
     })
 }
 

@@ -758,7 +758,7 @@ fn infer_rejects_bad_requests_and_a_trace_over_its_input_with_one_line() {
 }
 
 #[test]
-fn robot_and_replay_refuse_bad_settings_and_unreachable_robots_with_one_line() {
+fn robot_replay_and_drive_refuse_bad_settings_and_unreachable_robots_with_one_line() {
     assert_one_line_error(
         &umr(&["robot", "--listen", "0.0.0.0:0"]),
         "refusing to start without --token",
@@ -802,6 +802,37 @@ fn robot_and_replay_refuse_bad_settings_and_unreachable_robots_with_one_line() {
     assert_one_line_error(
         &umr(&["replay", sample, "--time-scale", "0"]),
         "--time-scale must be in 0.1..=100, not 0",
+    );
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/policy");
+    assert_one_line_error(
+        &umr(&[
+            "drive",
+            model,
+            "--robot",
+            "ws://127.0.0.1:1",
+            "--execute",
+            "40",
+        ]),
+        "--execute must be in 1..=32 (the chunk's length), not 40",
+    );
+    assert_one_line_error(
+        &umr(&["drive", "/nonexistent/model", "--robot", "ws://127.0.0.1:1"]),
+        "/nonexistent/model",
+    );
+    assert_one_line_error(
+        &umr(&[
+            "drive",
+            model,
+            "--robot",
+            "ws://127.0.0.1:1",
+            "--timeout-s",
+            "2",
+        ]),
+        "ws://127.0.0.1:1",
+    );
+    assert_one_line_error(
+        &umr(&["robot", "--use-sim-time", "--listen", "127.0.0.1:0"]),
+        "--use-sim-time needs --no-sim",
     );
 }
 

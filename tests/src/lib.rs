@@ -144,6 +144,28 @@ pub fn venv_python() -> PathBuf {
     path
 }
 
+/// The Python of the robosuite integration's venv (`integrations/robosuite/setup.sh`):
+/// `$UMR_ROBOSUITE_PYTHON`, else `<workspace>/integrations/robosuite/.venv/bin/python`; failing
+/// loudly when neither exists.
+#[must_use]
+pub fn robosuite_python() -> PathBuf {
+    let path = std::env::var_os("UMR_ROBOSUITE_PYTHON").map_or_else(
+        || {
+            workspace_dir()
+                .join("integrations/robosuite/.venv")
+                .join("bin")
+                .join("python")
+        },
+        PathBuf::from,
+    );
+    assert!(
+        path.is_file(),
+        "{} not found: create the robosuite venv with integrations/robosuite/setup.sh (or set UMR_ROBOSUITE_PYTHON)",
+        path.display()
+    );
+    path
+}
+
 /// A smooth synthetic trajectory: the end-effector moves and turns a little every frame.
 #[must_use]
 pub fn synthetic_poses(frames: usize) -> Vec<Isometry3<f64>> {

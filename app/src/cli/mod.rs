@@ -26,7 +26,7 @@ pub use augment_args::AugmentArgs;
 pub use convert_args::ConvertArgs;
 pub use policy_args::{EvalArgs, InferArgs, PolicySize, TrainArgs};
 pub use render_args::{RenderArgs, parse_ghosts, parse_size};
-pub use robot_args::{ReplayArgs, RobotArgs, parse_workspace};
+pub use robot_args::{DriveArgs, ReplayArgs, RobotArgs, parse_workspace};
 pub use segment_args::SegmentArgs;
 pub use values::{CameraArg, ColorArg, CompressionArg, ViewArg};
 
@@ -70,6 +70,9 @@ pub enum Command {
     Robot(RobotArgs),
     /// Preview a demonstration's motion on a connected robot; execute it with --confirm.
     Replay(ReplayArgs),
+    /// Close the loop: the policy drives a connected robot from its view, chunk by chunk,
+    /// each previewed and confirmed.
+    Drive(DriveArgs),
 }
 
 /// Arguments of `umr view`.

@@ -1,4 +1,4 @@
-//! `umr robot` and `umr replay`: their arguments, and the options they make.
+//! `umr robot`, `umr replay` and `umr drive`: their arguments, and the options they make.
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -8,6 +8,7 @@ use clap::Args;
 use umr_core::robot::safety::SafetyLimits;
 
 use crate::AppError;
+use crate::commands::drive::DriveOptions;
 use crate::commands::replay::ReplayOptions;
 use crate::robot_server::ServerConfig;
 
@@ -47,6 +48,10 @@ pub struct RobotArgs {
     /// Motion stops when the commanding client's heartbeat is older than this (ms).
     #[arg(long, default_value_t = 100)]
     pub heartbeat_timeout_ms: u64,
+    /// Time the watchdog, the limits and the stamps by the `/clock` that the simulator behind
+    /// the gate publishes (ROS's `use_sim_time`; needs --no-sim).
+    #[arg(long)]
+    pub use_sim_time: bool,
 }
 
 /// Parse `xmin,ymin,zmin,xmax,ymax,zmax`.
@@ -98,6 +103,7 @@ impl TryFrom<RobotArgs> for ServerConfig {
             simulate: !a.no_sim,
             limits,
             heartbeat_timeout: Duration::from_millis(a.heartbeat_timeout_ms),
+            use_sim_time: a.use_sim_time,
             ..Self::default()
         })
     }
@@ -158,6 +164,85 @@ impl TryFrom<ReplayArgs> for ReplayOptions {
             time_scale: a.time_scale,
             confirm: a.confirm,
             token: a.token,
+            timeout: Duration::from_secs_f64(a.timeout_s),
+            json: a.json,
+        })
+    }
+}
+
+/// Arguments of `umr drive`.
+#[derive(Debug, Args)]
+pub struct DriveArgs {
+    /// Checkpoint directory (`model.safetensors` + `config.json`).
+    pub model: PathBuf,
+    /// The robot link's URL (a robot that publishes `/umr/points`).
+    #[arg(long, default_value = "ws://127.0.0.1:9090")]
+    pub robot: String,
+    /// Ask the simulator for this many episodes, seeds --seed, --seed + 1, ...; without it,
+    /// drive the scene as it is, once.
+    #[arg(long)]
+    pub episodes: Option<u32>,
+    /// The first episode's seed (and the policy's).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u32,
+    /// Actions of each predicted chunk to execute before predicting again (the paper: 28 of 32).
+    #[arg(long, default_value_t = 28)]
+    pub execute: usize,
+    /// Chunks per episode at most.
+    #[arg(long, default_value_t = 12)]
+    pub max_chunks: usize,
+    /// Stretch time by this factor (2: half the speed).
+    #[arg(long, default_value_t = 1.0)]
+    pub time_scale: f64,
+    /// The instruction given to the policy.
+    #[arg(long, default_value = "pick up the cube and place it on the table")]
+    pub instruction: String,
+    /// Execute every chunk without asking (otherwise each is previewed and confirmed at the prompt).
+    #[arg(long)]
+    pub auto_confirm: bool,
+    /// Token for a server started with --token; also `$UMR_ROBOT_TOKEN`.
+    #[arg(long, env = "UMR_ROBOT_TOKEN", hide_env_values = true)]
+    pub token: Option<String>,
+    /// Give up waiting for the robot after this many seconds.
+    #[arg(long, default_value_t = 20.0)]
+    pub timeout_s: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl TryFrom<DriveArgs> for DriveOptions {
+    type Error = AppError;
+
+    fn try_from(a: DriveArgs) -> Result<Self, AppError> {
+        if !(a.time_scale.is_finite() && (0.1..=100.0).contains(&a.time_scale)) {
+            return Err(AppError::InvalidArgument(format!(
+                "--time-scale must be in 0.1..=100, not {}",
+                a.time_scale
+            )));
+        }
+        if !(a.timeout_s.is_finite() && a.timeout_s > 0.0) {
+            return Err(AppError::InvalidArgument(format!(
+                "--timeout-s must be positive, not {}",
+                a.timeout_s
+            )));
+        }
+        if a.max_chunks == 0 {
+            return Err(AppError::InvalidArgument(
+                "--max-chunks must be at least 1".into(),
+            ));
+        }
+        Ok(Self {
+            model: a.model,
+            url: a.robot,
+            token: a.token,
+            episodes: a.episodes,
+            seed: a.seed,
+            execute: a.execute,
+            max_chunks: a.max_chunks,
+            time_scale: a.time_scale,
+            instruction: a.instruction,
+            auto_confirm: a.auto_confirm,
             timeout: Duration::from_secs_f64(a.timeout_s),
             json: a.json,
         })

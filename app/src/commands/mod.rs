@@ -4,10 +4,12 @@
 
 pub mod augment;
 pub mod convert;
+pub mod drive;
 pub mod eval;
 pub mod flow;
 pub mod infer;
 pub mod info;
+pub mod link_motion;
 pub mod output_guard;
 pub mod render;
 pub mod replay;

@@ -4,18 +4,17 @@
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use serde_json::json;
 use umr_core::episode::npz::read_npz_file;
-use umr_core::geometry::{Pose, se3};
-use umr_core::robot::rosbridge::Level;
+use umr_core::geometry::se3;
 use umr_core::robot::trajectory::Trajectory;
-use web_time::Instant;
 
+use super::link_motion::{arm, disarm, follow, link_error, rebase_on_current_pose, refusal, wait};
 use crate::AppError;
-use crate::robot_link::{LinkEvent, RobotLink};
+use crate::robot_link::RobotLink;
 
 /// What `umr replay` does.
 #[derive(Debug, Clone)]
@@ -38,49 +37,6 @@ pub struct ReplayOptions {
     pub timeout: Duration,
     /// JSON output.
     pub json: bool,
-}
-
-fn link_error(why: impl Into<String>) -> AppError {
-    AppError::RobotLink(why.into())
-}
-
-/// Poll `link` until `done` says so or `timeout` passes.
-fn wait(
-    link: &mut RobotLink,
-    timeout: Duration,
-    what: &str,
-    mut done: impl FnMut(&RobotLink, &[LinkEvent]) -> Result<bool, AppError>,
-) -> Result<(), AppError> {
-    let start = Instant::now();
-    loop {
-        let events = link.poll(Instant::now());
-        for e in &events {
-            if let LinkEvent::Closed(why) = e {
-                return Err(link_error(format!("{}: {why}", link.url())));
-            }
-        }
-        if done(link, &events)? {
-            return Ok(());
-        }
-        if start.elapsed() > timeout {
-            return Err(link_error(format!(
-                "{}: timed out waiting for {what}",
-                link.url()
-            )));
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
-/// Refusals from the server, as one error.
-fn refusal(events: &[LinkEvent]) -> Option<AppError> {
-    events.iter().find_map(|e| match e {
-        LinkEvent::Status {
-            level: Level::Error,
-            msg,
-        } => Some(link_error(format!("the robot link refused: {msg}"))),
-        _ => None,
-    })
 }
 
 /// Run `umr replay`; `stop` (Ctrl-C) stops the robot and ends it.
@@ -162,7 +118,11 @@ pub fn run(options: &ReplayOptions, stop: &AtomicBool) -> Result<String, AppErro
         });
     }
 
-    let (elapsed_s, error_m) = execute(&mut link, &mut trajectory, &robot_pose, options, stop)?;
+    arm(&mut link, options.timeout)?;
+    rebase_on_current_pose(&link, &mut trajectory, &robot_pose);
+    let followed = follow(&mut link, &trajectory, options.timeout, stop);
+    disarm(&mut link);
+    let (elapsed_s, error_m) = followed?;
     preview["executed"] = json!(true);
     preview["end_error_m"] = json!(error_m);
     let _ = writeln!(
@@ -175,83 +135,4 @@ pub fn run(options: &ReplayOptions, stop: &AtomicBool) -> Result<String, AppErro
     } else {
         text
     })
-}
-
-/// Arm, send, follow to the end (or stop on a refusal, a dropped link or Ctrl-C), disarm;
-/// the time taken and the distance from the planned end.
-fn execute(
-    link: &mut RobotLink,
-    trajectory: &mut Trajectory,
-    robot_pose: &Pose,
-    options: &ReplayOptions,
-    stop: &AtomicBool,
-) -> Result<(f64, f64), AppError> {
-    let robot_pose = *robot_pose;
-    let arm_id = link.arm(true, Instant::now());
-    wait(link, options.timeout, "/umr/arm", |_, events| {
-        for e in events {
-            if let LinkEvent::ServiceResult {
-                id,
-                success,
-                message,
-                ..
-            } = e
-                && *id == arm_id
-            {
-                return if *success {
-                    Ok(true)
-                } else {
-                    Err(link_error(format!("/umr/arm: {message}")))
-                };
-            }
-        }
-        Ok(false)
-    })?;
-    // The pose may have moved while arming: rebuild from the latest state.
-    let now_pose = link.robot().base_from_ee.unwrap_or(robot_pose);
-    if se3::translation_distance_m(&now_pose, &robot_pose) > 1e-6 {
-        let shift = now_pose * robot_pose.inverse();
-        for p in &mut trajectory.points {
-            p.base_from_ee = shift * p.base_from_ee;
-        }
-    }
-    link.execute(trajectory, Instant::now())?;
-    let started = Instant::now();
-    let duration = Duration::from_secs_f64(trajectory.duration_s());
-    let result = wait(
-        link,
-        duration + options.timeout,
-        "the end of the motion",
-        |l, events| {
-            if let Some(e) = refusal(events) {
-                return Err(e);
-            }
-            if stop.load(Ordering::Relaxed) {
-                return Err(link_error("interrupted: the robot was told to stop"));
-            }
-            if !l.commanding() {
-                return Err(link_error(
-                    "motion stopped by the robot link (see its status)",
-                ));
-            }
-            Ok(started.elapsed() >= duration + Duration::from_millis(100))
-        },
-    );
-    if let Err(e) = result {
-        link.stop();
-        let _ = link.poll(Instant::now());
-        std::thread::sleep(Duration::from_millis(50));
-        return Err(e);
-    }
-    link.finish();
-    let reached = link.robot().base_from_ee.unwrap_or(now_pose);
-    let planned_end = trajectory
-        .points
-        .last()
-        .map_or(now_pose, |p| p.base_from_ee);
-    let error_m = se3::translation_distance_m(&reached, &planned_end);
-    let _ = link.arm(false, Instant::now());
-    let _ = link.poll(Instant::now());
-    std::thread::sleep(Duration::from_millis(50));
-    Ok((started.elapsed().as_secs_f64(), error_m))
 }

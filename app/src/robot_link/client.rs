@@ -8,11 +8,13 @@
 use std::cell::{Cell, RefCell};
 use std::collections::{HashMap, VecDeque};
 use std::rc::Rc;
+use std::sync::Arc;
 
 use serde_json::{Value, json};
 use umr_core::geometry::Pose;
 use umr_core::robot::json_fields::Field;
 use umr_core::robot::messages::{self, PoseStamped};
+use umr_core::robot::point_cloud::PointCloud;
 use umr_core::robot::rosbridge::{Level, Op};
 use umr_core::robot::safety::{SafetyLimits, Violation, check_trajectory};
 use umr_core::robot::topics;
@@ -52,6 +54,16 @@ pub struct RobotState {
     pub armed: Option<bool>,
     /// When the last `/umr/ee_state` arrived.
     pub pose_received_at: Option<Instant>,
+    /// Its `header.stamp` (s): the robot's own clock, simulated time behind a simulator.
+    pub pose_stamp_s: Option<f64>,
+    /// The latest `/umr/points` (after [`RobotLink::watch_scene`]).
+    pub cloud: Option<Arc<PointCloud>>,
+    /// How many clouds have arrived (to tell a new one from the last).
+    pub clouds_received: u64,
+    /// Why the latest `/umr/points` could not be read, if it could not.
+    pub cloud_error: Option<String>,
+    /// The latest `/umr/episode_status` JSON (after [`RobotLink::watch_scene`]).
+    pub episode: Option<Value>,
 }
 
 /// Something that happened on the link.
@@ -122,6 +134,8 @@ pub struct RobotLink {
     last_heartbeat: Option<Instant>,
     last_ping: Option<Instant>,
     commanding: bool,
+    watch_scene: bool,
+    advertised_episode_seed: bool,
 }
 
 impl std::fmt::Debug for RobotLink {
@@ -177,6 +191,8 @@ impl RobotLink {
             last_heartbeat: None,
             last_ping: None,
             commanding: false,
+            watch_scene: false,
+            advertised_episode_seed: false,
         })
     }
 
@@ -249,6 +265,42 @@ impl RobotLink {
         });
     }
 
+    /// Also receive the robot's view and its episode (`/umr/points`, `/umr/episode_status`,
+    /// the latest of each), as a policy driver needs; from now and after every reconnect.
+    pub fn watch_scene(&mut self) {
+        self.watch_scene = true;
+        self.subscribe_scene();
+    }
+
+    fn subscribe_scene(&mut self) {
+        for (topic, msg_type) in [
+            (topics::POINTS, topics::POINT_CLOUD2),
+            (topics::EPISODE_STATUS, topics::STRING),
+        ] {
+            self.send_op(&Op::Subscribe {
+                id: None,
+                topic: topic.to_owned(),
+                msg_type: Some(msg_type.to_owned()),
+                throttle_rate_ms: 0,
+                queue_length: 1,
+            });
+        }
+    }
+
+    /// Ask the simulator behind the link for a new episode whose initial state `seed` fixes.
+    pub fn new_episode(&mut self, seed: u32) {
+        if !self.advertised_episode_seed {
+            self.advertised_episode_seed = true;
+            self.send_op(&Op::Advertise {
+                id: None,
+                topic: topics::EPISODE_SEED.to_owned(),
+                msg_type: topics::UINT32.to_owned(),
+            });
+        }
+        self.robot.episode = None;
+        self.publish(topics::EPISODE_SEED, json!({ "data": seed }));
+    }
+
     fn on_open(&mut self) {
         if let Some(token) = self.token.clone() {
             self.send_op(&Op::Auth { mac: token });
@@ -271,6 +323,10 @@ impl RobotLink {
                 queue_length: 10,
             });
         }
+        if self.watch_scene {
+            self.subscribe_scene();
+        }
+        self.advertised_episode_seed = false;
         for (topic, msg_type) in [
             (topics::EE_TRAJECTORY, topics::MULTI_DOF_JOINT_TRAJECTORY),
             (topics::GRIPPER_TRAJECTORY, topics::JOINT_TRAJECTORY),
@@ -348,6 +404,7 @@ impl RobotLink {
                             self.robot.base_from_ee = Some(state.pose);
                             self.robot.frame_id = state.header.frame_id;
                             self.robot.pose_received_at = Some(now);
+                            self.robot.pose_stamp_s = Some(state.header.stamp.seconds);
                         }
                     }
                     topics::GRIPPER_STATE => {
@@ -355,6 +412,20 @@ impl RobotLink {
                     }
                     topics::ESTOP_STATE => self.robot.estopped = messages::read_bool(&field).ok(),
                     topics::ARMED_STATE => self.robot.armed = messages::read_bool(&field).ok(),
+                    topics::POINTS => match PointCloud::read(&field) {
+                        Ok(cloud) => {
+                            self.robot.cloud = Some(Arc::new(cloud));
+                            self.robot.clouds_received += 1;
+                            self.robot.cloud_error = None;
+                        }
+                        Err(e) => self.robot.cloud_error = Some(e.to_string()),
+                    },
+                    topics::EPISODE_STATUS => {
+                        self.robot.episode = msg
+                            .get("data")
+                            .and_then(Value::as_str)
+                            .and_then(|text| serde_json::from_str(text).ok());
+                    }
                     _ => {}
                 }
             }

@@ -20,6 +20,9 @@ pub struct ServerConfig {
     pub heartbeat_timeout: Duration,
     /// The control period of the simulated robot and of the watchdog.
     pub control_period: Duration,
+    /// Run the watchdog, the limits' timing and the stamps on the simulated time that the
+    /// robot behind the gate publishes on `/clock` (ROS's `use_sim_time`); needs `!simulate`.
+    pub use_sim_time: bool,
 }
 
 impl Default for ServerConfig {
@@ -31,6 +34,7 @@ impl Default for ServerConfig {
             limits: SafetyLimits::default(),
             heartbeat_timeout: Duration::from_millis(100),
             control_period: Duration::from_millis(10),
+            use_sim_time: false,
         }
     }
 }
@@ -46,6 +50,11 @@ pub enum ServerError {
     /// An empty token.
     #[error("the token must not be empty")]
     EmptyToken,
+    /// Simulated time without a simulator behind the gate.
+    #[error(
+        "--use-sim-time needs --no-sim: the simulator behind the gate publishes /clock, the built-in robot runs on the wall clock"
+    )]
+    SimTimeNeedsExternalRobot,
     /// Limits out of range.
     #[error("safety limits: {0}")]
     Limits(#[from] umr_core::ConfigError),
@@ -74,6 +83,9 @@ impl ServerConfig {
         if !self.listen.ip().is_loopback() && self.token.is_none() {
             return Err(ServerError::NeedsToken(self.listen));
         }
+        if self.use_sim_time && self.simulate {
+            return Err(ServerError::SimTimeNeedsExternalRobot);
+        }
         self.limits.validate()?;
         Ok(())
     }
@@ -101,5 +113,19 @@ mod tests {
             ..ServerConfig::default()
         };
         assert!(matches!(empty.validate(), Err(ServerError::EmptyToken)));
+        let sim_time_with_builtin = ServerConfig {
+            use_sim_time: true,
+            ..ServerConfig::default()
+        };
+        assert!(matches!(
+            sim_time_with_builtin.validate(),
+            Err(ServerError::SimTimeNeedsExternalRobot)
+        ));
+        let sim_time = ServerConfig {
+            use_sim_time: true,
+            simulate: false,
+            ..ServerConfig::default()
+        };
+        assert!(sim_time.validate().is_ok());
     }
 }

@@ -15,6 +15,14 @@
 //! refused is answered with a `status` error and goes nowhere. Motion stops (the robot holds;
 //! an external robot gets an empty trajectory) when the commanding client's heartbeat is older
 //! than the timeout, when it disconnects, and on e-stop.
+//!
+//! Time: the wall clock, or with [`ServerConfig::use_sim_time`] the simulated time that the
+//! robot behind the gate publishes on `/clock` (ROS's `use_sim_time`). Then heartbeat ages,
+//! the robot's pose age, the end of an admitted motion, the teleop stream's steps and
+//! `/rosapi/get_time` all run on that clock, so a simulator that renders slower than real time
+//! is not stopped by a watchdog counting wall seconds; commands wait for the first `/clock`,
+//! a clock that goes back is refused, and when its publisher disconnects motion stops and
+//! commands wait for a clock again.
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -93,6 +101,14 @@ struct Commander {
     until: Option<Instant>,
 }
 
+/// Simulated time from `/clock`, as instants from a fixed origin.
+#[derive(Debug)]
+struct SimClock {
+    origin: Instant,
+    /// The latest `/clock` and the client that publishes it.
+    latest: Option<(Duration, ClientId)>,
+}
+
 /// The server's state (see the module docs).
 #[derive(Debug)]
 pub struct Hub {
@@ -112,6 +128,8 @@ pub struct Hub {
     robot_pose_at: Option<Instant>,
     /// An external robot's teleoperation, streamed at the rate limits by the tick.
     teleop: Option<TeleopStream>,
+    /// With `use_sim_time`: the simulator's clock.
+    sim_clock: Option<SimClock>,
     stats: HubStats,
 }
 
@@ -124,7 +142,7 @@ const OWN_SERVICES: [(&str, &str); 4] = [
 ];
 
 /// The topics whose types are fixed by the robot link.
-const KNOWN_TYPES: [(&str, &str); 9] = [
+const KNOWN_TYPES: [(&str, &str); 12] = [
     (topics::EE_STATE, topics::POSE_STAMPED),
     (topics::GRIPPER_STATE, topics::FLOAT64),
     (topics::ESTOP_STATE, topics::BOOL),
@@ -134,6 +152,9 @@ const KNOWN_TYPES: [(&str, &str); 9] = [
     (topics::TELEOP_TARGET, topics::POSE_STAMPED),
     (topics::HEARTBEAT, topics::UINT64),
     (topics::POINTS, topics::POINT_CLOUD2),
+    (topics::CLOCK, topics::CLOCK_TYPE),
+    (topics::EPISODE_SEED, topics::UINT32),
+    (topics::EPISODE_STATUS, topics::STRING),
 ];
 
 /// The frame the simulated robot reports in.
@@ -161,6 +182,10 @@ impl Hub {
             .map(|(t, ty)| ((*t).to_owned(), (*ty).to_owned()))
             .collect();
         topic_types.shrink_to_fit();
+        let sim_clock = config.use_sim_time.then(|| SimClock {
+            origin: Instant::now(),
+            latest: None,
+        });
         let mut gate = Gate::new(config.limits);
         let sim = config.simulate.then(|| {
             let robot = SimRobot::new(SimRobot::home(), config.limits);
@@ -182,8 +207,34 @@ impl Hub {
             last_flags_sent: None,
             robot_pose_at: None,
             teleop: None,
+            sim_clock,
             stats: HubStats::default(),
         }
+    }
+
+    /// The hub's time for a wall-clock instant: the wall clock itself, or the simulated time.
+    fn clock(&self, wall: Instant) -> Instant {
+        match &self.sim_clock {
+            None => wall,
+            Some(clock) => clock.origin + clock.latest.map_or(Duration::ZERO, |(t, _)| t),
+        }
+    }
+
+    /// The stamps' time (s): since the Unix epoch, or the simulated time.
+    fn stamp_s(&self) -> f64 {
+        match &self.sim_clock {
+            None => wall_s(),
+            Some(clock) => clock.latest.map_or(0.0, |(t, _)| t.as_secs_f64()),
+        }
+    }
+
+    /// The latest simulated time (s), when running on it and a `/clock` has arrived.
+    #[must_use]
+    pub fn sim_time_s(&self) -> Option<f64> {
+        self.sim_clock
+            .as_ref()
+            .and_then(|c| c.latest)
+            .map(|(t, _)| t.as_secs_f64())
     }
 
     /// Counters so far.
@@ -251,6 +302,14 @@ impl Hub {
         if self.commander.is_some_and(|c| c.client == client) {
             self.stop_motion("the commanding client disconnected");
         }
+        if let Some(clock) = &mut self.sim_clock
+            && clock
+                .latest
+                .is_some_and(|(_, publisher)| publisher == client)
+        {
+            clock.latest = None;
+            self.stop_motion("the simulator publishing /clock disconnected");
+        }
     }
 
     /// Handle one text message from `client`.
@@ -272,7 +331,8 @@ impl Hub {
     }
 
     /// Handle one parsed operation from `client`.
-    pub fn handle_op(&mut self, client: ClientId, op: Op, now: Instant) -> Flow {
+    pub fn handle_op(&mut self, client: ClientId, op: Op, wall: Instant) -> Flow {
+        let now = self.clock(wall);
         let Some(c) = self.clients.get_mut(&client) else {
             return Flow::Close;
         };
@@ -448,6 +508,10 @@ impl Hub {
         let field = Field::root("msg", &msg);
         match topic {
             t if topics::COMMAND_TOPICS.contains(&t) => self.command(client, id, topic, msg, now),
+            topics::CLOCK => match messages::read_clock(&field) {
+                Ok(stamp) => self.set_clock(client, id, stamp, &msg),
+                Err(e) => self.refuse(client, id, topic, &e.to_string()),
+            },
             topics::HEARTBEAT => match messages::read_uint64(&field) {
                 Ok(_) => {
                     if let Some(c) = self.clients.get_mut(&client) {
@@ -578,6 +642,31 @@ impl Hub {
         self.relay(topic, &relayed);
     }
 
+    /// A `/clock` from `client`: with `use_sim_time` it sets the hub's time (never back);
+    /// relayed either way.
+    fn set_clock(&mut self, client: ClientId, id: Option<&str>, stamp: Stamp, msg: &Value) {
+        if !(stamp.seconds.is_finite() && stamp.seconds >= 0.0) {
+            self.refuse(client, id, topics::CLOCK, "the clock must not be negative");
+            return;
+        }
+        let t = Duration::from_secs_f64(stamp.seconds);
+        if let Some(clock) = &mut self.sim_clock {
+            match clock.latest {
+                Some((latest, _)) if t < latest => {
+                    let why = format!(
+                        "the clock went back from {:.3} s to {:.3} s: simulated time must never go back (continue it across episodes)",
+                        latest.as_secs_f64(),
+                        t.as_secs_f64()
+                    );
+                    self.refuse(client, id, topics::CLOCK, &why);
+                    return;
+                }
+                _ => clock.latest = Some((t, client)),
+            }
+        }
+        self.relay(topics::CLOCK, msg);
+    }
+
     /// Whether `client` may command now: a fresh heartbeat, a robot that still reports (behind
     /// the gate), and no other client's motion under way; refuses otherwise.
     fn may_command(
@@ -587,6 +676,14 @@ impl Hub {
         topic: &str,
         now: Instant,
     ) -> bool {
+        if self.sim_clock.as_ref().is_some_and(|c| c.latest.is_none()) {
+            let why = format!(
+                "no {} from the simulator yet: `umr robot --use-sim-time` runs on the simulated time it publishes",
+                topics::CLOCK
+            );
+            self.refuse(client, id, topic, &why);
+            return false;
+        }
         let fresh = self
             .clients
             .get(&client)
@@ -729,7 +826,10 @@ impl Hub {
             topics::GET_TIME => {
                 // ROS 2's `sec`/`nanosec`, and ROS 1's `secs`/`nsecs` too: roslibpy's `get_time`
                 // reads only the latter.
-                let mut time = Stamp { seconds: wall_s() }.to_json();
+                let mut time = Stamp {
+                    seconds: self.stamp_s(),
+                }
+                .to_json();
                 time["secs"] = time["sec"].clone();
                 time["nsecs"] = time["nanosec"].clone();
                 Some(Ok(json!({ "time": time })))
@@ -821,7 +921,13 @@ impl Hub {
     }
 
     /// One control period: step the simulated robot, run the watchdog, publish state.
-    pub fn tick(&mut self, now: Instant) {
+    pub fn tick(&mut self, wall: Instant) {
+        let now = self.clock(wall);
+        if self.sim_clock.is_some() && self.last_tick.is_some_and(|t| t >= now) {
+            // Simulated time stands still between `/clock`s: nothing to step or time out.
+            self.publish_flags_if_due(wall);
+            return;
+        }
         let dt_s = self
             .last_tick
             .map_or(self.config.control_period.as_secs_f64(), |t| {
@@ -860,7 +966,9 @@ impl Hub {
             self.gate.set_robot_pose(pose, SIM_FRAME);
             let state = PoseStamped {
                 header: Header {
-                    stamp: Stamp { seconds: wall_s() },
+                    stamp: Stamp {
+                        seconds: self.stamp_s(),
+                    },
                     frame_id: SIM_FRAME.to_owned(),
                 },
                 pose,
@@ -868,15 +976,20 @@ impl Hub {
             self.relay(topics::EE_STATE, &state.to_json());
             self.relay(topics::GRIPPER_STATE, &json!({"data": gripper}));
         }
+        self.publish_flags_if_due(wall);
+    }
+
+    /// Publish the flags when they changed or a wall-clock second went by.
+    fn publish_flags_if_due(&mut self, wall: Instant) {
         let flags = (self.gate.estopped(), self.gate.armed());
         let due = match self.last_flags_sent {
             None => true,
             Some((t, e, a)) => {
-                (e, a) != flags || now.saturating_duration_since(t) >= Duration::from_secs(1)
+                (e, a) != flags || wall.saturating_duration_since(t) >= Duration::from_secs(1)
             }
         };
         if due {
-            self.publish_flags(now);
+            self.publish_flags(wall);
         }
     }
 }
@@ -1152,5 +1265,113 @@ mod tests {
             late,
         );
         assert!(texts(&app_box).iter().any(|m| m.contains("ms old")));
+    }
+
+    fn clock(hub: &mut Hub, client: ClientId, seconds: f64, wall: Instant) {
+        let msg = json!({"op": "publish", "topic": topics::CLOCK, "msg": {"clock": Stamp { seconds }.to_json()}});
+        hub.handle_text(client, &msg.to_string(), wall);
+    }
+
+    #[test]
+    fn with_sim_time_the_watchdog_and_the_motion_follow_the_simulators_clock() {
+        let mut hub = Hub::new(ServerConfig {
+            simulate: false,
+            use_sim_time: true,
+            ..ServerConfig::default()
+        });
+        let (robot, robot_box) = hub.connect();
+        let (app, app_box) = hub.connect();
+        let wall0 = Instant::now();
+        for (who, level) in [(app, "warning"), (robot, "error")] {
+            let set = json!({"op": "set_level", "level": level}).to_string();
+            hub.handle_text(who, &set, wall0);
+        }
+        let subscribe = json!({"op": "subscribe", "topic": topics::EE_TRAJECTORY}).to_string();
+        hub.handle_text(robot, &subscribe, wall0);
+        let home = umr_core::geometry::Pose::translation(0.0, 0.0, 1.0);
+        let state = PoseStamped {
+            header: Header {
+                stamp: Stamp { seconds: 0.0 },
+                frame_id: "world".into(),
+            },
+            pose: home,
+        };
+        let publish_state = |hub: &mut Hub, wall: Instant| {
+            let msg = json!({"op": "publish", "topic": topics::EE_STATE, "msg": state.to_json()});
+            hub.handle_text(robot, &msg.to_string(), wall);
+        };
+        publish_state(&mut hub, wall0);
+        arm(&mut hub, app, wall0);
+        beat(&mut hub, app, wall0);
+        let trajectory = EeTrajectoryMsg {
+            header: Header {
+                stamp: Stamp { seconds: 0.0 },
+                frame_id: "world".into(),
+            },
+            points: (0..=10)
+                .map(|i| EePoint {
+                    time_s: 0.1 * f64::from(i),
+                    pose: umr_core::geometry::Pose::translation(0.002 * f64::from(i), 0.0, 0.0)
+                        * home,
+                })
+                .collect(),
+        };
+        let command =
+            json!({"op": "publish", "topic": topics::EE_TRAJECTORY, "msg": trajectory.to_json()})
+                .to_string();
+        hub.handle_text(app, &command, wall0);
+        assert!(
+            texts(&app_box).iter().any(|m| m.contains("no /clock")),
+            "commands wait for the simulator's clock"
+        );
+        assert_eq!(hub.stats().admitted, 0);
+
+        clock(&mut hub, robot, 10.0, wall0);
+        publish_state(&mut hub, wall0);
+        beat(&mut hub, app, wall0);
+        hub.handle_text(app, &command, wall0);
+        assert_eq!(hub.stats().admitted, 1, "{:?}", texts(&app_box));
+        // The simulator renders slowly: two wall seconds go by while its clock stands still.
+        let mut wall = wall0;
+        for _ in 0..200 {
+            wall += Duration::from_millis(10);
+            hub.tick(wall);
+        }
+        assert_eq!(hub.stats().stops, 0, "no simulated time went by");
+        // 50 ms of simulated time past the last heartbeat: still fine; 110 ms: stopped.
+        clock(&mut hub, robot, 10.05, wall);
+        publish_state(&mut hub, wall);
+        hub.tick(wall);
+        assert_eq!(hub.stats().stops, 0);
+        clock(&mut hub, robot, 10.11, wall);
+        hub.tick(wall);
+        assert_eq!(hub.stats().stops, 1, "{:?}", texts(&app_box));
+        let to_robot = texts(&robot_box);
+        assert!(
+            to_robot
+                .iter()
+                .any(|m| m.contains("ee_trajectory") && m.contains("\"points\":[]")),
+            "the robot is told to stop: {to_robot:?}"
+        );
+
+        // The clock must not go back.
+        clock(&mut hub, robot, 9.0, wall);
+        assert!(texts(&robot_box).iter().any(|m| m.contains("went back")));
+        assert_eq!(hub.sim_time_s(), Some(10.11));
+
+        // get_time answers the simulated time.
+        let call = json!({"op": "call_service", "service": topics::GET_TIME, "id": "t"});
+        hub.handle_text(app, &call.to_string(), wall);
+        let answers = texts(&app_box);
+        let time: Value =
+            serde_json::from_str(answers.iter().rfind(|m| m.contains("\"t\"")).unwrap()).unwrap();
+        assert_eq!(time["values"]["time"]["sec"], 10);
+
+        // The simulator leaves: commands wait for a clock again.
+        hub.disconnect(robot);
+        assert_eq!(hub.sim_time_s(), None);
+        beat(&mut hub, app, wall);
+        hub.handle_text(app, &command, wall);
+        assert!(texts(&app_box).iter().any(|m| m.contains("no /clock")));
     }
 }

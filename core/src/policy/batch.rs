@@ -49,25 +49,49 @@ impl Observation {
     /// `seed`; a cloud smaller than `cloud_points` repeats its points.
     #[must_use]
     pub fn from_episode(episode: &Episode, frame: usize, config: &PolicyConfig, seed: u64) -> Self {
-        let points = episode.frame_points(frame);
+        Self::from_cloud(
+            episode.frame_points(frame),
+            episode.frame_colors(frame),
+            episode.world_from_ee()[frame],
+            episode.gripper()[frame],
+            episode.instruction().unwrap_or_default(),
+            config,
+            seed,
+        )
+    }
+
+    /// The observation of a raw cloud in W (a robot's `/umr/points`, say) with the hand at
+    /// `world_from_ee` and the gripper command `gripper`: subsampled by FPS from `seed`, a
+    /// cloud smaller than `cloud_points` repeating its points; no colours read as mid grey.
+    #[must_use]
+    pub fn from_cloud(
+        points: &[[f32; 3]],
+        colors: Option<&[[u8; 3]]>,
+        world_from_ee: Pose,
+        gripper: f64,
+        instruction: &str,
+        config: &PolicyConfig,
+        seed: u64,
+    ) -> Self {
         let mut indices = farthest_point_sampling(points, config.cloud_points, seed);
         let chosen = indices.len().max(1);
         while indices.len() < config.cloud_points && !points.is_empty() {
             indices.push(indices[indices.len() % chosen]);
         }
-        let colors = episode.frame_colors(frame);
-        let world_from_ee = episode.world_from_ee()[frame];
-        let gripper = episode.gripper()[frame];
         Self::new(
             world_from_ee,
             gripper,
             indices.iter().map(|&i| points[i]).collect(),
             indices
                 .iter()
-                .map(|&i| colors.map_or([0.5; 3], |c| c[i].map(|v| f32::from(v) / 255.0)))
+                .map(|&i| {
+                    colors
+                        .and_then(|c| c.get(i))
+                        .map_or([0.5; 3], |c| c.map(|v| f32::from(v) / 255.0))
+                })
                 .collect(),
             indices,
-            episode.instruction().unwrap_or_default(),
+            instruction,
             config,
         )
     }

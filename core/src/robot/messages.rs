@@ -216,6 +216,29 @@ pub fn read_uint64(field: &Field<'_>) -> Result<u64, FieldError> {
     field.get("data").u64()
 }
 
+/// The `clock` of `rosgraph_msgs/msg/Clock`, which must be present.
+///
+/// # Errors
+/// When missing or not a time.
+pub fn read_clock(field: &Field<'_>) -> Result<Stamp, FieldError> {
+    field.object()?;
+    let clock = field.get("clock");
+    clock.object()?;
+    Stamp::read(&clock)
+}
+
+/// The `data` of `std_msgs/msg/UInt32`.
+///
+/// # Errors
+/// When missing or not an integer in `0..=u32::MAX`.
+pub fn read_uint32(field: &Field<'_>) -> Result<u32, FieldError> {
+    field.object()?;
+    let data = field.get("data");
+    let value = data.u64()?;
+    u32::try_from(value)
+        .map_err(|_| data.error(format!("must be at most {}, not {value}", u32::MAX)))
+}
+
 /// One point of `trajectory_msgs/msg/MultiDOFJointTrajectory` for the single joint `ee`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EePoint {
@@ -379,6 +402,27 @@ mod tests {
     use super::*;
     use crate::robot::json_fields::parse_lenient;
     use nalgebra::Vector3;
+
+    #[test]
+    fn clocks_and_uint32s_are_read_or_refused_by_name() {
+        let clock = json!({"clock": {"sec": 12, "nanosec": 500_000_000}});
+        let read = read_clock(&Field::root("msg", &clock)).unwrap();
+        assert!((read.seconds - 12.5).abs() < 1e-12);
+        let missing = read_clock(&Field::root("msg", &json!({}))).unwrap_err();
+        assert_eq!(missing.to_string(), "msg.clock: is missing");
+        assert_eq!(
+            read_uint32(&Field::root("msg", &json!({"data": 7}))).unwrap(),
+            7
+        );
+        let big =
+            read_uint32(&Field::root("msg", &json!({"data": 5_000_000_000_u64}))).unwrap_err();
+        assert!(
+            big.to_string()
+                .starts_with("msg.data: must be at most 4294967295"),
+            "{big}"
+        );
+        assert!(read_uint32(&Field::root("msg", &json!({}))).is_err());
+    }
 
     #[test]
     fn pose_stamped_round_trips_and_accepts_ros1_time() {

@@ -10,6 +10,7 @@
 pub mod gate;
 pub mod json_fields;
 pub mod messages;
+pub mod point_cloud;
 pub mod rosbridge;
 pub mod safety;
 pub mod sim_robot;

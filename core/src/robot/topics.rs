@@ -20,6 +20,13 @@ pub const TELEOP_TARGET: &str = "/umr/teleop_target";
 pub const HEARTBEAT: &str = "/umr/heartbeat";
 /// Robot → app, optional: the scene's points.
 pub const POINTS: &str = "/umr/points";
+/// Simulator → all, with `umr robot --use-sim-time`: simulated time (ROS's `use_sim_time`
+/// convention); it must never go back.
+pub const CLOCK: &str = "/clock";
+/// Driver → simulator: start a new episode whose initial state this seed fixes.
+pub const EPISODE_SEED: &str = "/umr/episode_seed";
+/// Simulator → driver: JSON with `seed`, `step`, `reward`, `success`, `succeeded`, `done`.
+pub const EPISODE_STATUS: &str = "/umr/episode_status";
 /// Service: arm (`true`) or disarm (`false`).
 pub const ARM: &str = "/umr/arm";
 /// Service: latch the e-stop.
@@ -37,6 +44,12 @@ pub const FLOAT64: &str = "std_msgs/msg/Float64";
 pub const BOOL: &str = "std_msgs/msg/Bool";
 /// `std_msgs/msg/UInt64`.
 pub const UINT64: &str = "std_msgs/msg/UInt64";
+/// `std_msgs/msg/UInt32`.
+pub const UINT32: &str = "std_msgs/msg/UInt32";
+/// `std_msgs/msg/String`.
+pub const STRING: &str = "std_msgs/msg/String";
+/// `rosgraph_msgs/msg/Clock`.
+pub const CLOCK_TYPE: &str = "rosgraph_msgs/msg/Clock";
 /// `trajectory_msgs/msg/MultiDOFJointTrajectory`.
 pub const MULTI_DOF_JOINT_TRAJECTORY: &str = "trajectory_msgs/msg/MultiDOFJointTrajectory";
 /// `trajectory_msgs/msg/JointTrajectory`.

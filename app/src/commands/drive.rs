@@ -1,0 +1,347 @@
+//! `umr drive MODEL --robot URL [--episodes N] [--execute K] [--auto-confirm]`: close the loop
+//! through the robot link. Receive the robot's view (`/umr/points`) and pose, run the policy
+//! (`PriorSeg` picks the foreground: a robot has no future frames, so the teacher never runs),
+//! preview the first K actions of the Ego chunk re-anchored at the robot's current pose (the
+//! paper's receding horizon: K = 28 of H = 32), execute them once confirmed (a person at the
+//! prompt, or `--auto-confirm`), and repeat until the episode succeeds
+//! (`/umr/episode_status`) or `--max-chunks` chunks have run. With `--episodes N` it asks the
+//! simulator behind the link for episodes with seeds `seed .. seed + N` (`/umr/episode_seed`)
+//! and reports the success rate; per chunk it measures the observation-to-command latency
+//! (from the cloud's arrival to the trajectory's sending: policy, preview and link).
+
+use std::fmt::Write as _;
+use std::io::BufRead as _;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use serde_json::{Value, json};
+use umr_core::geometry::{Action, se3};
+use umr_core::policy::batch::{Observation, pose_of};
+use umr_core::policy::checkpoint::load;
+use umr_core::policy::infer::Inference;
+use umr_core::policy::model::Policy;
+use umr_core::robot::trajectory::Trajectory;
+use web_time::Instant;
+
+use super::link_motion::{arm, disarm, follow, link_error, refusal, wait};
+use crate::AppError;
+use crate::robot_link::RobotLink;
+
+/// What `umr drive` does.
+#[derive(Debug, Clone)]
+pub struct DriveOptions {
+    /// The checkpoint directory.
+    pub model: PathBuf,
+    /// The robot link's URL.
+    pub url: String,
+    /// Auth token.
+    pub token: Option<String>,
+    /// Ask the simulator for this many seeded episodes (none: drive the scene as it is, once).
+    pub episodes: Option<u32>,
+    /// The first episode's seed, and the policy's.
+    pub seed: u32,
+    /// Actions of each chunk to execute (1 ..= H).
+    pub execute: usize,
+    /// Chunks per episode at most.
+    pub max_chunks: usize,
+    /// Time stretch of the chunks (1: the 20 Hz the policy was trained at).
+    pub time_scale: f64,
+    /// The instruction given to the policy.
+    pub instruction: String,
+    /// Execute without asking.
+    pub auto_confirm: bool,
+    /// How long to wait for the robot.
+    pub timeout: Duration,
+    /// JSON output.
+    pub json: bool,
+}
+
+/// The policy's training rate: one action every 50 ms.
+const ACTION_PERIOD_S: f64 = 0.05;
+
+/// One episode's outcome.
+#[derive(Debug, Clone, Default)]
+struct EpisodeRun {
+    seed: Option<u32>,
+    succeeded: bool,
+    chunks: usize,
+    refused: Option<String>,
+}
+
+/// A percentile of sorted values (nearest rank).
+fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
+    if sorted.is_empty() {
+        return None;
+    }
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_precision_loss
+    )]
+    let rank = ((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    Some(sorted[rank - 1])
+}
+
+fn episode_succeeded(link: &RobotLink) -> bool {
+    link.robot()
+        .episode
+        .as_ref()
+        .and_then(|e| e.get("succeeded"))
+        .and_then(Value::as_bool)
+        .unwrap_or(false)
+}
+
+/// Ask at the terminal whether to execute.
+fn confirmed(prompt: &str) -> bool {
+    eprint!("{prompt} execute? [y/N] ");
+    let mut answer = String::new();
+    std::io::stdin().lock().read_line(&mut answer).is_ok()
+        && matches!(answer.trim(), "y" | "Y" | "yes")
+}
+
+/// Run `umr drive`; `stop` (Ctrl-C) stops the robot and ends it.
+///
+/// # Errors
+/// A bad checkpoint or option, no connection, no view of the scene, a link that drops.
+pub fn run(options: &DriveOptions, stop: &AtomicBool) -> Result<String, AppError> {
+    let (policy, _, meta) = load(&options.model)?;
+    let horizon = policy.config().horizon;
+    if !(1..=horizon).contains(&options.execute) {
+        return Err(AppError::InvalidArgument(format!(
+            "--execute must be in 1..={horizon} (the chunk's length), not {}",
+            options.execute
+        )));
+    }
+    let mut link = RobotLink::connect(&options.url, options.token.clone())?;
+    link.watch_scene();
+    wait(
+        &mut link,
+        options.timeout,
+        "the robot's pose",
+        |l, events| refusal(events).map_or(Ok(l.robot().base_from_ee.is_some()), Err),
+    )?;
+    arm(&mut link, options.timeout)?;
+    let mut latencies_ms = Vec::new();
+    let mut runs = Vec::new();
+    let mut text = String::new();
+    let result = (|| {
+        for i in 0..options.episodes.unwrap_or(1) {
+            let seed = options.episodes.map(|_| options.seed.wrapping_add(i));
+            if let Some(seed) = seed {
+                start_episode(&mut link, seed, options.timeout)?;
+            }
+            let run = drive_episode(
+                &mut link,
+                &policy,
+                &meta,
+                options,
+                seed,
+                stop,
+                &mut latencies_ms,
+                &mut text,
+            )?;
+            let _ = writeln!(
+                text,
+                "episode{}: {} after {} chunk(s){}",
+                seed.map_or(String::new(), |s| format!(" {s}")),
+                if run.succeeded {
+                    "succeeded"
+                } else {
+                    "did not succeed"
+                },
+                run.chunks,
+                run.refused
+                    .as_deref()
+                    .map_or(String::new(), |r| format!(" ({r})"))
+            );
+            runs.push(run);
+            if stop.load(Ordering::Relaxed) {
+                break;
+            }
+        }
+        Ok::<(), AppError>(())
+    })();
+    disarm(&mut link);
+    result?;
+    latencies_ms.sort_by(f64::total_cmp);
+    let succeeded = runs.iter().filter(|r| r.succeeded).count();
+    let (p50, p99) = (
+        percentile(&latencies_ms, 0.5),
+        percentile(&latencies_ms, 0.99),
+    );
+    let _ = writeln!(
+        text,
+        "{succeeded} of {} episode(s) succeeded; observation-to-command latency p50 {} ms, p99 {} ms over {} chunk(s)",
+        runs.len(),
+        p50.map_or("-".into(), |v| format!("{v:.1}")),
+        p99.map_or("-".into(), |v| format!("{v:.1}")),
+        latencies_ms.len()
+    );
+    if options.json {
+        let episodes: Vec<Value> = runs
+            .iter()
+            .map(|r| json!({"seed": r.seed, "succeeded": r.succeeded, "chunks": r.chunks, "refused": r.refused}))
+            .collect();
+        return Ok(json!({
+            "model": options.model.display().to_string(),
+            "url": options.url,
+            "execute": options.execute,
+            "episodes": episodes,
+            "succeeded": succeeded,
+            "latency_ms": {"p50": p50, "p99": p99, "chunks": latencies_ms.len()},
+        })
+        .to_string());
+    }
+    Ok(text)
+}
+
+/// Ask for the episode with `seed` and wait until the simulator reports it.
+fn start_episode(link: &mut RobotLink, seed: u32, timeout: Duration) -> Result<(), AppError> {
+    link.new_episode(seed);
+    let clouds_before = link.robot().clouds_received;
+    wait(
+        link,
+        timeout,
+        "the new episode's status and view",
+        |l, events| {
+            if let Some(e) = refusal(events) {
+                return Err(e);
+            }
+            let reported =
+                l.robot().episode.as_ref().is_some_and(|e| {
+                    e.get("seed").and_then(Value::as_u64) == Some(u64::from(seed))
+                });
+            Ok(reported && l.robot().clouds_received > clouds_before)
+        },
+    )
+}
+
+/// Chunks until success or the limit; the chunk's latencies are pushed to `latencies_ms`.
+#[allow(clippy::too_many_arguments)]
+fn drive_episode(
+    link: &mut RobotLink,
+    policy: &Policy,
+    meta: &umr_core::policy::checkpoint::CheckpointMeta,
+    options: &DriveOptions,
+    seed: Option<u32>,
+    stop: &AtomicBool,
+    latencies_ms: &mut Vec<f64>,
+    text: &mut String,
+) -> Result<EpisodeRun, AppError> {
+    let mut run = EpisodeRun {
+        seed,
+        ..EpisodeRun::default()
+    };
+    let mut gripper_command = 0.0;
+    let mut last_cloud = link.robot().clouds_received.saturating_sub(1);
+    while run.chunks < options.max_chunks && !stop.load(Ordering::Relaxed) {
+        if episode_succeeded(link) {
+            run.succeeded = true;
+            break;
+        }
+        // A view taken after the last motion ended.
+        wait(link, options.timeout, "a new /umr/points", |l, events| {
+            if let Some(e) = refusal(events) {
+                return Err(e);
+            }
+            if let Some(why) = &l.robot().cloud_error {
+                return Err(link_error(format!("/umr/points: {why}")));
+            }
+            Ok(l.robot().clouds_received > last_cloud)
+        })?;
+        let observed_at = Instant::now();
+        last_cloud = link.robot().clouds_received;
+        let robot = link.robot();
+        let (Some(cloud), Some(base_from_ee)) = (robot.cloud.clone(), robot.base_from_ee) else {
+            return Err(link_error("no view or pose of the robot"));
+        };
+        if cloud.header.frame_id != robot.frame_id {
+            return Err(link_error(format!(
+                "/umr/points is in frame {:?} but the robot reports its pose in {:?}: the policy needs both in one frame",
+                cloud.header.frame_id, robot.frame_id
+            )));
+        }
+        if cloud.points.is_empty() {
+            return Err(link_error("/umr/points has no points"));
+        }
+        let observation = Observation::from_cloud(
+            &cloud.points,
+            cloud.colors.as_deref(),
+            base_from_ee,
+            gripper_command,
+            &options.instruction,
+            policy.config(),
+            u64::from(options.seed),
+        );
+        let prediction = Inference::new(policy, meta.stats(), observation, u64::from(options.seed))
+            .and_then(Inference::finish)?;
+        let actions: Vec<Action> = prediction
+            .ego
+            .iter()
+            .take(options.execute)
+            .map(|v| Action {
+                pose: pose_of(v),
+                gripper: if v[9] >= 0.5 { 1.0 } else { 0.0 },
+            })
+            .collect();
+        let trajectory = Trajectory::from_ego_chunk(
+            &actions,
+            ACTION_PERIOD_S * options.time_scale,
+            &base_from_ee,
+            gripper_command,
+        )
+        .map_err(|e| AppError::InvalidArgument(e.to_string()))?;
+        let end = trajectory
+            .points
+            .last()
+            .map_or(base_from_ee, |p| p.base_from_ee);
+        let verdict = link.verdict(&trajectory);
+        let prompt = format!(
+            "chunk {}: {} actions over {:.2} s, the hand {:.1} mm to {:?}, gripper {}; local verdict: {}",
+            run.chunks + 1,
+            actions.len(),
+            trajectory.duration_s(),
+            se3::translation_distance_m(&base_from_ee, &end) * 1e3,
+            end.translation.vector.as_slice(),
+            actions.last().map_or(gripper_command, |a| a.gripper),
+            verdict
+                .as_ref()
+                .map_or_else(ToString::to_string, |()| "ok".to_owned())
+        );
+        let _ = writeln!(text, "{prompt}");
+        if let Err(e) = verdict {
+            run.refused = Some(format!("chunk {} refused: {e}", run.chunks + 1));
+            break;
+        }
+        if !options.auto_confirm && !confirmed(&prompt) {
+            run.refused = Some("not confirmed".into());
+            break;
+        }
+        latencies_ms.push(observed_at.elapsed().as_secs_f64() * 1e3);
+        follow(link, &trajectory, options.timeout, stop)?;
+        gripper_command = actions.last().map_or(gripper_command, |a| a.gripper);
+        run.chunks += 1;
+    }
+    // The status of the last step may arrive just after the motion.
+    let settle = Instant::now();
+    while !run.succeeded && settle.elapsed() < Duration::from_millis(300) {
+        let _ = link.poll(Instant::now());
+        run.succeeded = episode_succeeded(link);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    Ok(run)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::percentile;
+
+    #[test]
+    fn percentiles_are_nearest_rank() {
+        let v = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(percentile(&v, 0.5), Some(2.0));
+        assert_eq!(percentile(&v, 0.99), Some(4.0));
+        assert_eq!(percentile(&[], 0.5), None);
+    }
+}

@@ -1,0 +1,258 @@
+"""A robosuite task as the robot link and the recorder use it.
+
+- Tasks: ``lift`` (robosuite ``Lift``: the cube), ``stack`` (``Stack``: red cube A carried to a
+  table spot, green cube B an untouched distractor) and ``stackon`` (``Stack``: A placed on B).
+- Placement from a seed: after robosuite's reset, each cube is put at a position drawn uniformly
+  in a square of half-width ``half_range_m`` around the table centre (default: robosuite's own
+  ranges, 3 cm for Lift and 8 cm for Stack) and a yaw in [0, pi/2)
+  (a cube is symmetric under quarter turns), the cubes at least 8 cm apart, by setting their free
+  joints. The robot starts at its nominal joint configuration (no initialisation noise) and the
+  cubes' sizes are drawn once from a fixed seed, so a seed fixes the whole initial state.
+- Control: OSC_POSE in its **absolute-input mode in the world frame**: each control step takes the
+  target pose of the grip site (``gripper0_right_grip_site``) as position and rotation vector, and
+  the gripper as -1 open ... +1 closed. ``world_from_ee`` is the same site's pose, so a recorded
+  pose replayed is the same command.
+- Cameras (optional): the agentview RGB-D image (160 x 160 by default) back-projected to world
+  points and cropped and resampled as the shared episodes (``cloud``), with per-point instance
+  labels from the render's geom ids: 0 table and background, 1.. the task's objects in order,
+  then the arm, the mount and the gripper.
+"""
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from . import cloud
+
+CONTROL_FREQ_HZ = 20
+CAMERA = "agentview"
+MIN_CUBE_SEPARATION_M = 0.08
+
+TASKS = {
+    "lift": {
+        "env": "Lift",
+        "objects": ["cube"],
+        "instruction": "pick up the cube and place it on the table",
+        # robosuite's own Lift placement range.
+        "half_range_m": 0.03,
+    },
+    "stack": {
+        "env": "Stack",
+        "objects": ["cubeA", "cubeB"],
+        "instruction": "pick up the red cube and place it on the table",
+        "half_range_m": 0.08,
+    },
+    "stackon": {
+        "env": "Stack",
+        "objects": ["cubeA", "cubeB"],
+        "instruction": "pick up the red cube and place it on the green cube",
+        "half_range_m": 0.08,
+    },
+}
+
+
+class SceneError(Exception):
+    """A scene that cannot be made or set as asked."""
+
+
+def pose_matrix(position, rotation):
+    """A 4 x 4 homogeneous pose from a position and a scipy Rotation."""
+    pose = np.eye(4)
+    pose[:3, :3] = rotation.as_matrix()
+    pose[:3, 3] = position
+    return pose
+
+
+class Scene:
+    """One robosuite environment (see the module docs)."""
+
+    def __init__(self, task, cameras=True, image_size=160, points=8192):
+        if task not in TASKS:
+            raise SceneError(f"unknown task {task!r}: one of {', '.join(TASKS)}")
+        import robosuite
+        from robosuite import macros
+        from robosuite.controllers import load_composite_controller_config
+
+        macros.IMAGE_CONVENTION = "opencv"
+        self.task = task
+        self.spec = TASKS[task]
+        self.cameras = cameras
+        self.image_size = image_size
+        self.points = points
+        config = load_composite_controller_config(robot="Panda")
+        arm = config["body_parts"]["right"]
+        arm["input_type"] = "absolute"
+        arm["input_ref_frame"] = "world"
+        camera_args = {}
+        if cameras:
+            camera_args = {
+                "camera_names": [CAMERA],
+                "camera_heights": image_size,
+                "camera_widths": image_size,
+                "camera_depths": True,
+                "camera_segmentations": "element",
+            }
+        self.env = robosuite.make(
+            self.spec["env"],
+            robots="Panda",
+            controller_configs=config,
+            has_renderer=False,
+            has_offscreen_renderer=cameras,
+            use_camera_obs=cameras,
+            control_freq=CONTROL_FREQ_HZ,
+            initialization_noise=None,
+            hard_reset=False,
+            horizon=100_000,
+            ignore_done=True,
+            # robosuite draws the cubes' sizes from its generator when it builds the model
+            # (once: no hard resets); seeded, every scene of a task has the same cubes.
+            seed=0,
+            **camera_args,
+        )
+        self.obs = None
+        self.seed = None
+        self.steps = 0
+        self.reward = 0.0
+        self._geom_labels = None
+
+    # --- state -------------------------------------------------------------------------
+    @property
+    def instruction(self):
+        return self.spec["instruction"]
+
+    def world_from_ee(self):
+        """The grip site's pose, 4 x 4."""
+        position = self.obs["robot0_eef_pos"]
+        rotation = Rotation.from_quat(self.obs["robot0_eef_quat_site"])
+        return pose_matrix(position, rotation)
+
+    def gripper_state(self):
+        """The fingers' closure: 0 open ... 1 closed (Panda fingers open 4 cm each)."""
+        q = self.obs["robot0_gripper_qpos"]
+        opening_m = float(abs(q[0]) + abs(q[1]))
+        return float(np.clip(1.0 - opening_m / 0.08, 0.0, 1.0))
+
+    def object_pose(self, index=0):
+        """``world_from_object`` of the task's object ``index`` (its main body)."""
+        sim = self.env.sim
+        body = sim.model.body_name2id(f"{self.spec['objects'][index]}_main")
+        position = np.array(sim.data.body_xpos[body])
+        w, x, y, z = sim.data.body_xquat[body]
+        return pose_matrix(position, Rotation.from_quat([x, y, z, w]))
+
+    def object_half_size_m(self, index=0):
+        obj = getattr(self.env, self.spec["objects"][index])
+        return float(obj.size[2])
+
+    def success(self):
+        """The task's own check now: Lift's cube 4 cm above the table; Stack's A resting on B
+        (``stackon``); for ``stack``, A back on the table at least 10 cm from where it started,
+        not held, B untouched."""
+        if self.task == "stack":
+            a = self.object_pose(0)[:3, 3]
+            b = self.object_pose(1)[:3, 3]
+            table_z = self.env.model.mujoco_arena.table_offset[2]
+            resting = abs(a[2] - table_z - self.object_half_size_m(0)) < 0.01
+            moved = np.linalg.norm(a[:2] - self.start_positions[0][:2]) > 0.10
+            b_still = np.linalg.norm(b - self.start_positions[1]) < 0.01
+            return bool(resting and moved and b_still and self.gripper_state() < 0.5)
+        return bool(self.env._check_success())
+
+    # --- episodes ----------------------------------------------------------------------
+    def reset(self, seed, half_range_m=None):
+        """A new episode whose initial state the seed fixes (and the placement range: the
+        task's default, robosuite's own, when ``None``)."""
+        if half_range_m is None:
+            half_range_m = self.spec["half_range_m"]
+        if half_range_m < 0 or half_range_m > 0.25:
+            raise SceneError(f"half_range_m {half_range_m} is outside 0 ... 0.25 m")
+        np.random.seed(seed % 2**32)
+        self.env.reset()
+        rng = np.random.default_rng(seed)
+        sim = self.env.sim
+        table_z = self.env.model.mujoco_arena.table_offset[2]
+        placed = []
+        for index, name in enumerate(self.spec["objects"]):
+            for _ in range(1000):
+                xy = rng.uniform(-half_range_m, half_range_m, size=2)
+                if all(np.linalg.norm(xy - p) >= MIN_CUBE_SEPARATION_M for p in placed):
+                    break
+            else:
+                raise SceneError(
+                    f"cannot place {len(self.spec['objects'])} cubes "
+                    f"{MIN_CUBE_SEPARATION_M} m apart within +-{half_range_m} m"
+                )
+            placed.append(xy)
+            yaw = rng.uniform(0.0, np.pi / 2)
+            x, y, z, w = Rotation.from_euler("z", yaw).as_quat()
+            z_m = table_z + self.object_half_size_m(index) + 0.001
+            obj = getattr(self.env, name)
+            sim.data.set_joint_qpos(obj.joints[0], np.array([xy[0], xy[1], z_m, w, x, y, z]))
+        sim.forward()
+        self.start_positions = [self.object_pose(i)[:3, 3] for i in range(len(placed))]
+        self.seed = seed
+        self.steps = 0
+        self.reward = 0.0
+        # Let the cubes settle with the arm holding still, then observe.
+        self.obs = self.env._get_observations(force_update=True)
+        hold = self.world_from_ee()
+        for _ in range(3):
+            self.step(hold, 0.0)
+        self.steps = 0
+        self.start_positions = [self.object_pose(i)[:3, 3] for i in range(len(placed))]
+        return self.obs
+
+    def step(self, world_from_ee_target, gripper_command):
+        """One control step toward a target pose (4 x 4) with the gripper command 0 ... 1."""
+        target = np.asarray(world_from_ee_target, dtype=float)
+        if target.shape != (4, 4) or not np.all(np.isfinite(target)):
+            raise SceneError("the target pose is not a finite 4 x 4 matrix")
+        rotvec = Rotation.from_matrix(target[:3, :3]).as_rotvec()
+        grip = 2.0 * float(np.clip(gripper_command, 0.0, 1.0)) - 1.0
+        action = np.concatenate([target[:3, 3], rotvec, [grip]])
+        self.obs, reward, _, _ = self.env.step(action)
+        self.reward = float(reward)
+        self.steps += 1
+        return self.obs
+
+    # --- the camera --------------------------------------------------------------------
+    def _labels_of_geoms(self):
+        if self._geom_labels is None:
+            model = self.env.sim.model
+            objects = [f"{name}_" for name in self.spec["objects"]]
+            parts = ["robot0_", "mount0_", "gripper0_"]
+            labels = np.zeros(model.ngeom + 1, dtype=np.int32)
+            for geom in range(model.ngeom):
+                body = model.body_id2name(model.geom_bodyid[geom]) or ""
+                for i, prefix in enumerate(objects + parts):
+                    if body.startswith(prefix):
+                        labels[geom] = i + 1
+                        break
+            self._geom_labels = labels
+        return self._geom_labels
+
+    def camera(self):
+        """K (3 x 3) and ``world_from_camera`` (4 x 4, OpenCV axes) of the agentview camera."""
+        from robosuite.utils import camera_utils
+
+        sim = self.env.sim
+        size = self.image_size
+        intrinsics = camera_utils.get_camera_intrinsic_matrix(sim, CAMERA, size, size)
+        world_from_camera = camera_utils.get_camera_extrinsic_matrix(sim, CAMERA)
+        return intrinsics, world_from_camera
+
+    def cloud(self, rng):
+        """This frame's cloud: points (N, 3) float32, colours (N, 3) uint8, labels (N,) int32."""
+        if not self.cameras:
+            raise SceneError("the scene was made without cameras")
+        from robosuite.utils import camera_utils
+
+        depth = camera_utils.get_real_depth_map(self.env.sim, self.obs[f"{CAMERA}_depth"])[..., 0]
+        rgb = self.obs[f"{CAMERA}_image"]
+        geoms = self.obs[f"{CAMERA}_segmentation_element"][..., 0]
+        table = self._labels_of_geoms()
+        labels = np.where(geoms >= 0, table[np.clip(geoms, 0, len(table) - 1)], 0)
+        intrinsics, world_from_camera = self.camera()
+        return cloud.frame_cloud(depth, rgb, labels, intrinsics, world_from_camera, self.points, rng)
+
+    def close(self):
+        self.env.close()

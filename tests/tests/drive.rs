@@ -1,0 +1,201 @@
+//! `umr drive` closing the loop through the robot link: a robot (a raw rosbridge client behind
+//! `umr robot --no-sim`) reports its pose and its view (the bundled sample's first frame on
+//! `/umr/points`); the bundled policy predicts from that view, and the robot receives, chunk by
+//! chunk, the first K actions of the Ego chunk re-anchored at its pose: the same actions a
+//! direct prediction on the same observation gives. A view in another frame than the robot's
+//! pose is refused by name.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use serde_json::{Value, json};
+use umr_app::commands::drive::{self, DriveOptions};
+use umr_app::robot_server::{RobotServer, ServerConfig};
+use umr_core::episode::npz::read_npz_file;
+use umr_core::geometry::Pose;
+use umr_core::policy::batch::{Observation, pose_of};
+use umr_core::policy::checkpoint::load;
+use umr_core::policy::infer::Inference;
+use umr_core::robot::messages::{Header, PoseStamped, Stamp};
+use umr_core::robot::point_cloud::PointCloud;
+use umr_core::robot::safety::SafetyLimits;
+use umr_core::robot::topics;
+use umr_tests::rosbridge_client::Raw;
+use umr_tests::{sample_path, workspace_dir};
+
+const INSTRUCTION: &str = "pick up the cube and place it on the table";
+
+fn model_dir() -> PathBuf {
+    workspace_dir().join("assets/policy")
+}
+
+/// The robot: reports `pose` and the sample's first frame (in `cloud_frame`) until `done`,
+/// collecting the trajectories it is sent.
+fn robot(
+    url: String,
+    pose: Pose,
+    cloud_frame: &str,
+    done: Arc<AtomicBool>,
+) -> JoinHandle<Vec<Value>> {
+    let episode = read_npz_file(&sample_path()).unwrap();
+    let cloud = PointCloud {
+        header: Header {
+            stamp: Stamp { seconds: 0.0 },
+            frame_id: cloud_frame.to_owned(),
+        },
+        points: episode.frame_points(0).to_vec(),
+        colors: episode.frame_colors(0).map(<[[u8; 3]]>::to_vec),
+    }
+    .to_json();
+    let state = PoseStamped {
+        header: Header {
+            stamp: Stamp { seconds: 0.0 },
+            frame_id: "world".into(),
+        },
+        pose,
+    }
+    .to_json();
+    std::thread::spawn(move || {
+        let mut raw = Raw::connect(&url);
+        raw.send(&json!({"op": "subscribe", "topic": topics::EE_TRAJECTORY, "queue_length": 100}));
+        let mut received = Vec::new();
+        let mut tick = 0_u32;
+        while !done.load(Ordering::Relaxed) {
+            raw.publish(topics::EE_STATE, state.clone());
+            if tick.is_multiple_of(10) {
+                raw.publish(topics::POINTS, cloud.clone());
+            }
+            tick += 1;
+            if let Some(m) = raw.wait(Duration::from_millis(20), |m| {
+                m["topic"] == topics::EE_TRAJECTORY
+            }) && m["msg"]["points"].as_array().is_some_and(|p| !p.is_empty())
+            {
+                received.push(m["msg"].clone());
+            }
+            raw.seen.clear();
+        }
+        received
+    })
+}
+
+fn server() -> RobotServer {
+    RobotServer::start(ServerConfig {
+        listen: "127.0.0.1:0".parse().unwrap(),
+        simulate: false,
+        // A policy's chunk is not smoothed: let the gate pass it up to the robot's own limits.
+        limits: SafetyLimits::CEILING,
+        ..ServerConfig::default()
+    })
+    .unwrap()
+}
+
+fn options(url: String) -> DriveOptions {
+    DriveOptions {
+        model: model_dir(),
+        url,
+        token: None,
+        episodes: None,
+        seed: 3,
+        execute: 8,
+        max_chunks: 2,
+        // The bundled policy's first action jumps a little: at a third of the speed the chunk
+        // stays inside the default limits of the local verdict.
+        time_scale: 3.0,
+        instruction: INSTRUCTION.into(),
+        auto_confirm: true,
+        timeout: Duration::from_secs(10),
+        json: true,
+    }
+}
+
+fn translation(msg: &Value) -> [f64; 3] {
+    let t = &msg["transforms"][0]["translation"];
+    [
+        t["x"].as_f64().unwrap(),
+        t["y"].as_f64().unwrap(),
+        t["z"].as_f64().unwrap(),
+    ]
+}
+
+#[test]
+fn the_policy_drives_the_robot_from_its_view_chunk_by_chunk() {
+    let episode = read_npz_file(&sample_path()).unwrap();
+    let pose = episode.world_from_ee()[0];
+    let server = server();
+    let done = Arc::new(AtomicBool::new(false));
+    let robot = robot(server.url(), pose, "world", Arc::clone(&done));
+    let stop = AtomicBool::new(false);
+    let report: Value =
+        serde_json::from_str(&drive::run(&options(server.url()), &stop).unwrap()).unwrap();
+    done.store(true, Ordering::Relaxed);
+    let received = robot.join().unwrap();
+    assert_eq!(report["episodes"][0]["chunks"], 2, "{report}");
+    assert_eq!(report["latency_ms"]["chunks"], 2, "{report}");
+    assert!(report["latency_ms"]["p50"].as_f64().unwrap() > 0.0);
+    assert_eq!(received.len(), 2, "two chunks reached the robot");
+
+    // What the robot got is the policy's prediction on its own view, re-anchored at its pose.
+    let (policy, _, meta) = load(&model_dir()).unwrap();
+    let observation = Observation::from_cloud(
+        episode.frame_points(0),
+        episode.frame_colors(0),
+        pose,
+        0.0,
+        INSTRUCTION,
+        policy.config(),
+        3,
+    );
+    let prediction = Inference::new(&policy, meta.stats(), observation, 3)
+        .and_then(Inference::finish)
+        .unwrap();
+    let first = received[0]["points"].as_array().unwrap();
+    assert_eq!(first.len(), 9, "the robot's pose then 8 actions");
+    let start = translation(&first[0]);
+    for (a, b) in start.iter().zip(pose.translation.vector.iter()) {
+        assert!((a - b).abs() < 1e-9, "starts at the robot: {start:?}");
+    }
+    for (k, point) in first.iter().enumerate().skip(1) {
+        let expected = pose * pose_of(&prediction.ego[k - 1]);
+        let got = translation(point);
+        for (a, b) in got.iter().zip(expected.translation.vector.iter()) {
+            assert!(
+                (a - b).abs() < 1e-6,
+                "action {k}: {got:?} against {expected:?}"
+            );
+        }
+        let t = point["time_from_start"]["nanosec"].as_f64().unwrap() * 1e-9
+            + point["time_from_start"]["sec"].as_f64().unwrap();
+        assert!(
+            (t - 0.15 * k as f64).abs() < 1e-6,
+            "20 Hz slowed 3 times: {t}"
+        );
+    }
+}
+
+#[test]
+fn a_view_in_another_frame_than_the_robots_pose_is_refused_by_name() {
+    let episode = read_npz_file(&sample_path()).unwrap();
+    let server = server();
+    let done = Arc::new(AtomicBool::new(false));
+    let robot = robot(
+        server.url(),
+        episode.world_from_ee()[0],
+        "camera",
+        Arc::clone(&done),
+    );
+    let stop = AtomicBool::new(false);
+    let error = drive::run(&options(server.url()), &stop)
+        .unwrap_err()
+        .to_string();
+    done.store(true, Ordering::Relaxed);
+    assert!(robot.join().unwrap().is_empty(), "nothing was sent");
+    assert!(
+        error.contains("\"camera\"") && error.contains("\"world\""),
+        "{error}"
+    );
+}

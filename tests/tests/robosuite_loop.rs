@@ -1,0 +1,180 @@
+//! The chain on a real simulator (issue 16's smoke): robosuite (`integrations/robosuite`) is
+//! the robot behind `umr robot --no-sim --use-sim-time`, cameras off. A demonstration the
+//! project's recorder made (`tests/data/lift_s7.npz`, seed 7) is replayed through the gate by
+//! the app's client from the same start state and lifts the cube; the same motion on the
+//! episode with seed 10, whose cube lies elsewhere, does not. Needs the robosuite venv
+//! (`--ignored`; `integrations/robosuite/setup.sh`, `$UMR_ROBOSUITE_PYTHON`).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::AtomicBool;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use serde_json::{Value, json};
+use umr_app::commands::replay::{self, ReplayOptions};
+use umr_app::robot_server::{RobotServer, ServerConfig};
+use umr_core::robot::topics;
+use umr_tests::rosbridge_client::Raw;
+use umr_tests::{robosuite_python, test_data_path, workspace_dir};
+
+/// The robosuite robot process, killed when dropped.
+struct Robot {
+    child: Child,
+    lines: mpsc::Receiver<String>,
+}
+
+impl Drop for Robot {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn start_robot(url: &str, seed: u32) -> Robot {
+    let mut child = Command::new(robosuite_python())
+        .args([
+            "-m",
+            "umr_robosuite",
+            "robot",
+            "--url",
+            url,
+            "--task",
+            "lift",
+        ])
+        .args(["--seed", &seed.to_string(), "--max-steps", "100000"])
+        .current_dir(workspace_dir())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("start the robosuite robot");
+    let stdout = child.stdout.take().unwrap();
+    let (send, lines) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            let _ = send.send(line);
+        }
+    });
+    Robot { child, lines }
+}
+
+/// The latest `/umr/episode_status` for `seed`: the newest of those that arrive within 300 ms
+/// of the first (the subscription keeps only the last five, so no old backlog is read).
+fn latest_status(observer: &mut Raw, seed: u64) -> Value {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut latest: Option<(Instant, Value)> = None;
+    while Instant::now() < deadline {
+        if let Some(msg) = observer.wait(Duration::from_millis(100), |m| {
+            m["topic"] == topics::EPISODE_STATUS
+        }) {
+            let status: Value = serde_json::from_str(msg["msg"]["data"].as_str().unwrap()).unwrap();
+            if status["seed"] == seed {
+                let first = latest.as_ref().map_or_else(Instant::now, |(t, _)| *t);
+                latest = Some((first, status));
+            }
+        }
+        observer.seen.clear();
+        if latest
+            .as_ref()
+            .is_some_and(|(t, _)| t.elapsed() > Duration::from_millis(300))
+        {
+            break;
+        }
+    }
+    latest.expect("an episode status for the seed").1
+}
+
+fn replay_options(url: String) -> ReplayOptions {
+    ReplayOptions {
+        file: test_data_path("lift_s7.npz"),
+        url,
+        from: 0,
+        steps: None,
+        time_scale: 1.0,
+        confirm: true,
+        token: None,
+        timeout: Duration::from_secs(20),
+        json: true,
+    }
+}
+
+#[test]
+#[ignore = "needs the robosuite venv: integrations/robosuite/setup.sh"]
+fn a_recorded_demonstration_replayed_through_the_gate_lifts_the_cube_in_robosuite() {
+    let server = RobotServer::start(ServerConfig {
+        listen: "127.0.0.1:0".parse().unwrap(),
+        simulate: false,
+        use_sim_time: true,
+        ..ServerConfig::default()
+    })
+    .unwrap();
+    let url = server.url();
+    let robot = start_robot(&url, 7);
+    let ready = robot
+        .lines
+        .recv_timeout(Duration::from_mins(2))
+        .expect("the robot reports ready");
+    assert!(ready.contains("ready"), "{ready}");
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while server.with_hub(|h| h.sim_time_s().is_none() || h.gate().robot_pose().is_none()) {
+        assert!(
+            Instant::now() < deadline,
+            "no /clock and pose from the robot"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut observer = Raw::connect(&url);
+    observer.send(&json!({"op": "subscribe", "topic": topics::EPISODE_STATUS, "queue_length": 5}));
+
+    let stop = AtomicBool::new(false);
+    let started_s = server
+        .with_hub(umr_app::robot_server::Hub::sim_time_s)
+        .unwrap();
+    let report: Value =
+        serde_json::from_str(&replay::run(&replay_options(url.clone()), &stop).unwrap()).unwrap();
+    assert_eq!(report["executed"], true, "{report}");
+    let status = latest_status(&mut observer, 7);
+    assert_eq!(status["succeeded"], true, "seed 7 replayed: {status}");
+    let simulated_s = server
+        .with_hub(umr_app::robot_server::Hub::sim_time_s)
+        .unwrap()
+        - started_s;
+    let duration_s = report["duration_s"].as_f64().unwrap();
+    assert!(
+        simulated_s >= duration_s,
+        "the motion ran on simulated time: {simulated_s} s for a {duration_s} s motion"
+    );
+
+    // A new episode whose cube lies elsewhere: the same motion misses it.
+    observer
+        .send(&json!({"op": "advertise", "topic": topics::EPISODE_SEED, "type": topics::UINT32}));
+    observer.send(&json!({"op": "publish", "topic": topics::EPISODE_SEED, "msg": {"data": 10}}));
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let moved = loop {
+        let status = latest_status(&mut observer, 10);
+        if status["step"].as_u64().unwrap_or(0) > 0 {
+            break status;
+        }
+        assert!(Instant::now() < deadline, "no episode 10");
+    };
+    let offset_m = moved["object_start_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(status["object_start_m"].as_array().unwrap())
+        .map(|(a, b)| (a.as_f64().unwrap() - b.as_f64().unwrap()).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(offset_m > 0.025, "seed 10 moves the cube by {offset_m} m");
+    let report: Value =
+        serde_json::from_str(&replay::run(&replay_options(url), &stop).unwrap()).unwrap();
+    assert_eq!(report["executed"], true, "{report}");
+    let status = latest_status(&mut observer, 10);
+    assert_eq!(
+        status["succeeded"], false,
+        "seed 10 with seed 7's motion: {status}"
+    );
+    drop(robot);
+}
