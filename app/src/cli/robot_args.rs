@@ -109,6 +109,21 @@ impl TryFrom<RobotArgs> for ServerConfig {
     }
 }
 
+/// Check `--time-scale` and `--timeout-s` (shared by `replay` and `drive`); the timeout.
+fn motion_flags(time_scale: f64, timeout_s: f64) -> Result<Duration, AppError> {
+    if !(time_scale.is_finite() && (0.1..=100.0).contains(&time_scale)) {
+        return Err(AppError::InvalidArgument(format!(
+            "--time-scale must be in 0.1..=100, not {time_scale}"
+        )));
+    }
+    if !(timeout_s.is_finite() && timeout_s > 0.0) {
+        return Err(AppError::InvalidArgument(format!(
+            "--timeout-s must be positive, not {timeout_s}"
+        )));
+    }
+    Ok(Duration::from_secs_f64(timeout_s))
+}
+
 /// Arguments of `umr replay`.
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
@@ -144,18 +159,7 @@ impl TryFrom<ReplayArgs> for ReplayOptions {
     type Error = AppError;
 
     fn try_from(a: ReplayArgs) -> Result<Self, AppError> {
-        if !(a.time_scale.is_finite() && (0.1..=100.0).contains(&a.time_scale)) {
-            return Err(AppError::InvalidArgument(format!(
-                "--time-scale must be in 0.1..=100, not {}",
-                a.time_scale
-            )));
-        }
-        if !(a.timeout_s.is_finite() && a.timeout_s > 0.0) {
-            return Err(AppError::InvalidArgument(format!(
-                "--timeout-s must be positive, not {}",
-                a.timeout_s
-            )));
-        }
+        let timeout = motion_flags(a.time_scale, a.timeout_s)?;
         Ok(Self {
             file: a.file,
             url: a.to,
@@ -164,7 +168,7 @@ impl TryFrom<ReplayArgs> for ReplayOptions {
             time_scale: a.time_scale,
             confirm: a.confirm,
             token: a.token,
-            timeout: Duration::from_secs_f64(a.timeout_s),
+            timeout,
             json: a.json,
         })
     }
@@ -215,18 +219,7 @@ impl TryFrom<DriveArgs> for DriveOptions {
     type Error = AppError;
 
     fn try_from(a: DriveArgs) -> Result<Self, AppError> {
-        if !(a.time_scale.is_finite() && (0.1..=100.0).contains(&a.time_scale)) {
-            return Err(AppError::InvalidArgument(format!(
-                "--time-scale must be in 0.1..=100, not {}",
-                a.time_scale
-            )));
-        }
-        if !(a.timeout_s.is_finite() && a.timeout_s > 0.0) {
-            return Err(AppError::InvalidArgument(format!(
-                "--timeout-s must be positive, not {}",
-                a.timeout_s
-            )));
-        }
+        let timeout = motion_flags(a.time_scale, a.timeout_s)?;
         if a.max_chunks == 0 {
             return Err(AppError::InvalidArgument(
                 "--max-chunks must be at least 1".into(),
@@ -243,7 +236,7 @@ impl TryFrom<DriveArgs> for DriveOptions {
             time_scale: a.time_scale,
             instruction: a.instruction,
             auto_confirm: a.auto_confirm,
-            timeout: Duration::from_secs_f64(a.timeout_s),
+            timeout,
             json: a.json,
         })
     }
