@@ -82,22 +82,15 @@ class Scene:
         arm = config["body_parts"]["right"]
         arm["input_type"] = "absolute"
         arm["input_ref_frame"] = "world"
-        camera_args = {}
-        if cameras:
-            camera_args = {
-                "camera_names": [CAMERA],
-                "camera_heights": image_size,
-                "camera_widths": image_size,
-                "camera_depths": True,
-                "camera_segmentations": "element",
-            }
         self.env = robosuite.make(
             self.spec["env"],
             robots="Panda",
             controller_configs=config,
             has_renderer=False,
             has_offscreen_renderer=cameras,
-            use_camera_obs=cameras,
+            # The camera is rendered only when a cloud is asked for (`cloud`), not at every
+            # control step as robosuite's camera observations would be.
+            use_camera_obs=False,
             control_freq=CONTROL_FREQ_HZ,
             initialization_noise=None,
             hard_reset=False,
@@ -106,7 +99,6 @@ class Scene:
             # robosuite draws the cubes' sizes from its generator when it builds the model
             # (once: no hard resets); seeded, every scene of a task has the same cubes.
             seed=0,
-            **camera_args,
         )
         self.obs = None
         self.seed = None
@@ -246,9 +238,16 @@ class Scene:
             raise SceneError("the scene was made without cameras")
         from robosuite.utils import camera_utils
 
-        depth = camera_utils.get_real_depth_map(self.env.sim, self.obs[f"{CAMERA}_depth"])[..., 0]
-        rgb = self.obs[f"{CAMERA}_image"]
-        geoms = self.obs[f"{CAMERA}_segmentation_element"][..., 0]
+        sim, size = self.env.sim, self.image_size
+        # MuJoCo renders bottom row first; flipped to OpenCV's top-down rows, as robosuite's
+        # camera observations are with IMAGE_CONVENTION "opencv".
+        rgb, depth = sim.render(camera_name=CAMERA, width=size, height=size, depth=True)
+        segmentation = sim.render(
+            camera_name=CAMERA, width=size, height=size, depth=False, segmentation=True
+        )
+        rgb, depth = rgb[::-1], depth[::-1]
+        geoms = segmentation[::-1, :, 1].astype(np.int64)
+        depth = camera_utils.get_real_depth_map(sim, depth)
         table = self._labels_of_geoms()
         labels = np.where(geoms >= 0, table[np.clip(geoms, 0, len(table) - 1)], 0)
         intrinsics, world_from_camera = self.camera()
