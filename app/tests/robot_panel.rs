@@ -1,16 +1,28 @@
 //! The Robot panel driven headlessly through `egui_kittest` against `umr robot`'s server with
 //! its simulated robot: connect, preview the demonstration re-anchored at the robot, Execute,
-//! Confirm, watch it run; Esc is the e-stop; a dropped server shows at once.
+//! Confirm, watch it run; Esc is the e-stop; a dropped server shows at once. The policy on the
+//! robot's view: a camera publishes `/umr/points`, the bundled policy's chunk is previewed,
+//! confirmed, executed, and the next one is predicted from a newer view and put to Confirm.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
+use serde_json::json;
+use umr_app::robot_link::policy_chunk::{ChunkRequest, PolicyChunk, next_chunk};
+use umr_app::robot_server::hub::SIM_FRAME;
 use umr_app::robot_server::{RobotServer, ServerConfig};
 use umr_app::viewer::{ViewerApp, ViewerState};
-use umr_core::geometry::se3;
+use umr_core::episode::npz::read_npz_file;
+use umr_core::geometry::{Pose, se3};
+use umr_core::policy::checkpoint::load;
+use umr_core::robot::messages::{Header, Stamp};
+use umr_core::robot::point_cloud::PointCloud;
+use umr_core::robot::topics;
 
 fn harness() -> Harness<'static, ViewerApp> {
     let mut state = ViewerState::default();
@@ -198,4 +210,167 @@ fn teleop_up_then_nudge(harness: &mut Harness<'static, ViewerApp>, server: &Robo
     }
     harness.get_by_label("Stop").click();
     harness.step();
+}
+
+/// A robot's camera beside the simulated robot: the sample's first frame, moved so that its
+/// hand lies on the robot's, published on `/umr/points` in the robot's frame every 100 ms.
+fn camera(url: &str, base_from_ee: Pose, done: Arc<AtomicBool>) -> std::thread::JoinHandle<()> {
+    let episode = read_npz_file(&umr_app::sample::sample_path().unwrap()).unwrap();
+    let base_from_world = base_from_ee * episode.world_from_ee()[0].inverse();
+    let points: Vec<[f32; 3]> = episode
+        .frame_points(0)
+        .iter()
+        .map(|p| {
+            let q = base_from_world * nalgebra::Point3::new(p[0], p[1], p[2]).cast::<f64>();
+            [q.x as f32, q.y as f32, q.z as f32]
+        })
+        .collect();
+    let cloud = PointCloud {
+        header: Header {
+            stamp: Stamp { seconds: 0.0 },
+            frame_id: SIM_FRAME.to_owned(),
+        },
+        points,
+        colors: episode.frame_colors(0).map(<[[u8; 3]]>::to_vec),
+    }
+    .to_json();
+    let (mut socket, _) = tungstenite::connect(url).unwrap();
+    let send = |socket: &mut tungstenite::WebSocket<_>, op: serde_json::Value| {
+        socket
+            .send(tungstenite::Message::text(op.to_string()))
+            .unwrap();
+    };
+    send(
+        &mut socket,
+        json!({"op": "advertise", "topic": topics::POINTS, "type": topics::POINT_CLOUD2}),
+    );
+    std::thread::spawn(move || {
+        while !done.load(Ordering::Relaxed) {
+            send(
+                &mut socket,
+                json!({"op": "publish", "topic": topics::POINTS, "msg": cloud}),
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    })
+}
+
+/// The bundled policy's chunk on the robot's latest view as the panel makes it (28 actions,
+/// six times slower, seed 0, gripper open, the open demonstration's instruction).
+fn direct_prediction(harness: &mut Harness<'static, ViewerApp>) -> PolicyChunk {
+    let (policy, _, meta) =
+        load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/policy")).unwrap();
+    let robot_state = harness
+        .state_mut()
+        .robot_panel_mut()
+        .0
+        .robot_state()
+        .unwrap();
+    let instruction = harness
+        .state()
+        .state()
+        .episode()
+        .unwrap()
+        .instruction()
+        .unwrap_or_default()
+        .to_owned();
+    next_chunk(
+        &robot_state,
+        &policy,
+        meta.stats(),
+        &ChunkRequest {
+            instruction: &instruction,
+            gripper_command: 0.0,
+            execute: 28,
+            time_scale: 6.0,
+            seed: 0,
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn the_policy_on_the_robots_view_is_previewed_confirmed_and_followed_by_the_next_chunk() {
+    let server = RobotServer::start(ServerConfig {
+        listen: "127.0.0.1:0".parse().unwrap(),
+        heartbeat_timeout: Duration::from_secs(1),
+        ..ServerConfig::default()
+    })
+    .unwrap();
+    let home = server.with_hub(|h| h.sim().unwrap().base_from_ee());
+    let done = Arc::new(AtomicBool::new(false));
+    let camera = camera(&server.url(), home, Arc::clone(&done));
+    let mut harness = harness();
+    harness.get_by_label("Policy").click();
+    harness.run();
+    assert!(harness.state().policy_status().loaded);
+    harness.get_by_label("Robot").click();
+    harness.run();
+    {
+        let panel = harness.state_mut().robot_panel_mut().0;
+        panel.set_url(&server.url());
+        // The policy's chunk is not smoothed: slowed down, it stays inside the default limits.
+        panel.set_time_scale(6.0);
+    }
+    harness.get_by_label("Connect").click();
+    step_until(&mut harness, "the robot's pose", |app| {
+        app.robot_status().position_m.is_some()
+    });
+    harness.get_by_label("Policy on the robot's view").click();
+    step_until(&mut harness, "the robot's view", |app| {
+        app.robot_status().view_points.is_some()
+    });
+    harness.get_by_label_contains("view: ");
+
+    harness.get_by_label("Preview").click();
+    harness.step();
+    harness.step();
+    let status = harness.state().robot_status();
+    assert_eq!(
+        (status.preview_points, status.verdict.as_deref()),
+        (Some(29), Some("ok")),
+        "{status:?}"
+    );
+    // The preview is the policy's first 28 actions on this view, re-anchored at the robot:
+    // the same as a prediction made here on the same observation.
+    let expected = direct_prediction(&mut harness);
+    let overlay = harness.state().state().robot_overlay().cloned().unwrap();
+    assert_eq!(overlay.path.len(), expected.trajectory.points.len());
+    for (drawn, planned) in overlay.path.iter().zip(&expected.trajectory.points) {
+        assert!(se3::translation_distance_m(drawn, &planned.base_from_ee) < 1e-9);
+    }
+    // The robot's view is drawn with it.
+    assert_eq!(overlay.view.len(), status.view_points.unwrap());
+
+    harness.get_by_label("Execute...").click();
+    harness.step();
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(
+        server.with_hub(|h| h.sim().unwrap().base_from_ee()),
+        home,
+        "nothing is sent before Confirm"
+    );
+    harness.get_by_label("Confirm").click();
+    step_until(&mut harness, "the chunk's end", |app| {
+        app.robot_status().live_chunks == 1
+    });
+    let moved = server.with_hub(|h| h.sim().unwrap().base_from_ee());
+    assert!(
+        se3::translation_distance_m(&moved, &home) > 1e-3,
+        "the robot moved"
+    );
+    // The next chunk comes from a view taken after this one, and waits for Confirm.
+    step_until(&mut harness, "the next chunk's Confirm", |app| {
+        app.robot_status().confirming
+    });
+    let next = harness.state().state().robot_overlay().cloned().unwrap();
+    assert!(
+        se3::translation_distance_m(&next.path[0], &moved) < 1e-6,
+        "the next chunk starts where the robot is"
+    );
+    harness.get_by_label("Cancel").click();
+    harness.step();
+    assert!(!harness.state().robot_status().confirming);
+    done.store(true, Ordering::Relaxed);
+    camera.join().unwrap();
 }

@@ -606,3 +606,89 @@ fn the_perturbation_sampler_is_uniform_on_its_disc_and_yaw_range() {
     let quadrant = mean(&|p| f64::from(u8::from(p.offset_u_m > 0.0 && p.offset_v_m > 0.0)));
     assert!((quadrant - 0.25).abs() < se(0.25 * 0.75));
 }
+
+#[test]
+fn a_checked_export_writes_only_what_passes_and_lists_the_rest_as_dropped() {
+    use umr_core::des::{Check, ExportError, ExportOptions, export_checked};
+    use umr_core::episode::Compression;
+
+    let des = Des::new(Arc::new(synthetic(3)), DesConfig::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let options = ExportOptions {
+        count: 4,
+        seed: 10,
+        out: dir.path().to_path_buf(),
+        stem: "pick".into(),
+        source: "pick.npz".into(),
+        compression: Compression::Stored,
+    };
+    let mut checked = Vec::new();
+    let summary = export_checked(
+        &des,
+        &options,
+        &mut |_| true,
+        &mut |augmentation, edited| {
+            // The check sees the edited episode, the one that would be written.
+            let planned = &augmentation.edit().world_from_ee;
+            assert_eq!(edited.world_from_ee().len(), planned.len());
+            for (a, b) in edited.world_from_ee().iter().zip(planned) {
+                assert_pose_eq(a, b, 1e-9, "the checked episode's pose");
+            }
+            checked.push(augmentation.seed());
+            if augmentation.seed() % 2 == 0 {
+                Check::Keep
+            } else {
+                Check::Drop(format!("seed {} dropped", augmentation.seed()))
+            }
+        },
+    )
+    .unwrap();
+    assert_eq!(checked, vec![10, 11, 12, 13]);
+    let written: Vec<&str> = summary
+        .report
+        .episodes
+        .iter()
+        .map(|e| e.file.as_str())
+        .collect();
+    assert_eq!(written, vec!["pick_des_0.npz", "pick_des_2.npz"]);
+    assert!(dir.path().join("pick_des_0.npz").exists());
+    assert!(!dir.path().join("pick_des_1.npz").exists());
+    assert!(!dir.path().join("pick_des_3.npz").exists());
+    let dropped: Vec<(u64, &str)> = summary
+        .report
+        .dropped
+        .iter()
+        .map(|d| (d.seed, d.error.as_str()))
+        .collect();
+    assert_eq!(
+        dropped,
+        vec![(11, "seed 11 dropped"), (13, "seed 13 dropped")]
+    );
+    let record: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("des.json")).unwrap()).unwrap();
+    assert_eq!(record["dropped"][1]["seed"], 13);
+    assert_eq!(record["episodes"].as_array().unwrap().len(), 2);
+
+    // An abort stops the run at that output; what was written before stays listed.
+    let again = tempfile::tempdir().unwrap();
+    let options = ExportOptions {
+        out: again.path().to_path_buf(),
+        ..options
+    };
+    let error = export_checked(&des, &options, &mut |_| true, &mut |augmentation, _| {
+        if augmentation.seed() == 11 {
+            Check::Abort("the link dropped".into())
+        } else {
+            Check::Keep
+        }
+    })
+    .unwrap_err();
+    assert!(
+        matches!(&error, ExportError::Check { index: 1, reason } if reason == "the link dropped"),
+        "{error}"
+    );
+    let record: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(again.path().join("des.json")).unwrap()).unwrap();
+    assert_eq!(record["episodes"].as_array().unwrap().len(), 1);
+    assert!(!again.path().join("pick_des_1.npz").exists());
+}

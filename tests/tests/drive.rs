@@ -106,7 +106,7 @@ fn options(url: String) -> DriveOptions {
         // The bundled policy's first action jumps a little: at a third of the speed the chunk
         // stays inside the default limits of the local verdict.
         time_scale: 3.0,
-        instruction: INSTRUCTION.into(),
+        instruction: Some(INSTRUCTION.into()),
         auto_confirm: true,
         timeout: Duration::from_secs(10),
         json: true,

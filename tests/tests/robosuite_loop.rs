@@ -2,8 +2,11 @@
 //! the robot behind `umr robot --no-sim --use-sim-time`, cameras off. A demonstration the
 //! project's recorder made (`tests/data/lift_s7.npz`, seed 7) is replayed through the gate by
 //! the app's client from the same start state and lifts the cube; the same motion on the
-//! episode with seed 10, whose cube lies elsewhere, does not. Needs the robosuite venv
-//! (`--ignored`; `integrations/robosuite/setup.sh`, `$UMR_ROBOSUITE_PYTHON`).
+//! episode with seed 10, whose cube lies elsewhere, does not. DES variants of it are checked
+//! there by `umr augment --validate`: a variant replayed with its cube moved as DES moved it
+//! succeeds, the same motion with the cube left where it was does not, and a source that does
+//! not match the simulator's scene stops the run. Needs the robosuite venv (`--ignored`;
+//! `integrations/robosuite/setup.sh`, `$UMR_ROBOSUITE_PYTHON`).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -14,8 +17,13 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
+use umr_app::commands::augment::{self, AugmentOptions};
 use umr_app::commands::replay::{self, ReplayOptions};
+use umr_app::commands::sim_check::{SimCheck, ValidateOptions};
 use umr_app::robot_server::{RobotServer, ServerConfig};
+use umr_core::des::DesConfig;
+use umr_core::episode::{Compression, read_npz_file};
+use umr_core::robot::episode_start::ObjectMove;
 use umr_core::robot::topics;
 use umr_tests::rosbridge_client::Raw;
 use umr_tests::{robosuite_python, test_data_path, workspace_dir};
@@ -100,9 +108,9 @@ fn replay_options(url: String) -> ReplayOptions {
     }
 }
 
-#[test]
-#[ignore = "needs the robosuite venv: integrations/robosuite/setup.sh"]
-fn a_recorded_demonstration_replayed_through_the_gate_lifts_the_cube_in_robosuite() {
+/// `umr robot --no-sim --use-sim-time` with the robosuite robot (Lift, seed 7) behind it, once
+/// the robot publishes its clock and pose.
+fn server_with_robot() -> (RobotServer, Robot) {
     let server = RobotServer::start(ServerConfig {
         listen: "127.0.0.1:0".parse().unwrap(),
         simulate: false,
@@ -110,8 +118,7 @@ fn a_recorded_demonstration_replayed_through_the_gate_lifts_the_cube_in_robosuit
         ..ServerConfig::default()
     })
     .unwrap();
-    let url = server.url();
-    let robot = start_robot(&url, 7);
+    let robot = start_robot(&server.url(), 7);
     let ready = robot
         .lines
         .recv_timeout(Duration::from_mins(2))
@@ -125,6 +132,14 @@ fn a_recorded_demonstration_replayed_through_the_gate_lifts_the_cube_in_robosuit
         );
         std::thread::sleep(Duration::from_millis(20));
     }
+    (server, robot)
+}
+
+#[test]
+#[ignore = "needs the robosuite venv: integrations/robosuite/setup.sh"]
+fn a_recorded_demonstration_replayed_through_the_gate_lifts_the_cube_in_robosuite() {
+    let (server, robot) = server_with_robot();
+    let url = server.url();
     let mut observer = Raw::connect(&url);
     observer.send(&json!({"op": "subscribe", "topic": topics::EPISODE_STATUS, "queue_length": 5}));
 
@@ -176,5 +191,85 @@ fn a_recorded_demonstration_replayed_through_the_gate_lifts_the_cube_in_robosuit
         status["succeeded"], false,
         "seed 10 with seed 7's motion: {status}"
     );
+    drop(robot);
+}
+
+fn validate_options(url: String, source_seed: u32) -> ValidateOptions {
+    ValidateOptions {
+        url,
+        token: None,
+        source_seed,
+        time_scale: 1.0,
+        timeout: Duration::from_secs(20),
+    }
+}
+
+#[test]
+#[ignore = "needs the robosuite venv: integrations/robosuite/setup.sh"]
+fn des_variants_are_checked_in_robosuite_with_their_objects_moved() {
+    let (server, robot) = server_with_robot();
+    let url = server.url();
+    let out = tempfile::tempdir().unwrap();
+    let options = AugmentOptions {
+        input: test_data_path("lift_s7.npz"),
+        count: 1,
+        // Draw 1 moves the cube 8 cm and turns it 0.47 rad.
+        seed: 1,
+        config: DesConfig::default(),
+        out: out.path().to_path_buf(),
+        compression: Compression::Stored,
+        force: false,
+        validate: Some(validate_options(url.clone(), 7)),
+    };
+    let stop = AtomicBool::new(false);
+    let report = augment::run(&options, &mut |_, _| {}, &stop).unwrap();
+    assert!(
+        report.contains("the source, replayed unedited in the simulator, succeeded"),
+        "{report}"
+    );
+    assert!(
+        report.contains("validation: 1 of 1 variant(s) succeeded"),
+        "{report}"
+    );
+    let record: Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("des.json")).unwrap()).unwrap();
+    assert_eq!(
+        record["episodes"][0]["file"], "lift_s7_des_0.npz",
+        "{record}"
+    );
+    let moved_m = record["episodes"][0]["objects"][0]["perturbation"][0][3]
+        .as_f64()
+        .unwrap()
+        .hypot(
+            record["episodes"][0]["objects"][0]["perturbation"][1][3]
+                .as_f64()
+                .unwrap(),
+        );
+    assert!(moved_m > 0.05, "the variant moves the cube {moved_m} m");
+
+    // The kept variant's motion with the cube left at the source's place misses it: the
+    // success above needed the move.
+    let variant = read_npz_file(&out.path().join("lift_s7_des_0.npz")).unwrap();
+    let mut sim = SimCheck::connect(validate_options(url.clone(), 7), &stop).unwrap();
+    let unmoved = sim.replay(&variant, Vec::new()).unwrap();
+    assert!(!unmoved.succeeded, "{:?}", unmoved.status);
+    // A move that names no object of the scene is an error, not a dropped variant.
+    let nowhere = ObjectMove::new([0.4, 0.4, 0.83], &umr_core::geometry::Pose::identity());
+    let error = sim.replay(&variant, vec![nowhere]).unwrap_err().to_string();
+    assert!(error.contains("no object within"), "{error}");
+    sim.finish();
+
+    // The source does not succeed on another seed's scene: the run stops before any variant.
+    let elsewhere = tempfile::tempdir().unwrap();
+    let options = AugmentOptions {
+        out: elsewhere.path().to_path_buf(),
+        validate: Some(validate_options(url, 10)),
+        ..options
+    };
+    let error = augment::run(&options, &mut |_, _| {}, &stop)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("--source-seed"), "{error}");
+    assert!(!elsewhere.path().join("lift_s7_des_0.npz").exists());
     drop(robot);
 }

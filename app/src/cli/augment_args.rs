@@ -10,6 +10,7 @@ use super::flag_error;
 use super::values::CompressionArg;
 use crate::AppError;
 use crate::commands::augment::AugmentOptions;
+use crate::commands::sim_check::ValidateOptions;
 
 /// Arguments of `umr augment`.
 #[derive(Debug, Args)]
@@ -37,6 +38,34 @@ pub struct AugmentArgs {
     /// Replace existing outputs (never the source).
     #[arg(long)]
     pub force: bool,
+    /// Replay every variant in the simulator behind this robot link (`umr robot --no-sim
+    /// --use-sim-time` with the robosuite robot on the source's task) and write only those that
+    /// succeed; the unedited source is replayed first and must succeed.
+    #[arg(long, value_name = "URL")]
+    pub validate: Option<String>,
+    /// The seed the source was recorded from (default: from a name ending in `_s<seed>`, as
+    /// the recorder writes).
+    #[arg(long, requires = "validate")]
+    pub source_seed: Option<u32>,
+    /// Auth token of the robot link.
+    #[arg(long, requires = "validate")]
+    pub token: Option<String>,
+    /// Stretch the replays' time by this factor.
+    #[arg(long, default_value_t = 1.0, requires = "validate")]
+    pub time_scale: f64,
+    /// Seconds to wait for the simulator.
+    #[arg(long, default_value_t = 20.0, requires = "validate")]
+    pub timeout_s: f64,
+}
+
+/// The seed in a recorder's file name `<task>_s<seed>.npz`.
+fn seed_in_name(path: &std::path::Path) -> Option<u32> {
+    let stem = path.file_stem()?.to_str()?;
+    let (_, digits) = stem.rsplit_once("_s")?;
+    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    digits.parse().ok()
 }
 
 impl TryFrom<AugmentArgs> for AugmentOptions {
@@ -49,6 +78,28 @@ impl TryFrom<AugmentArgs> for AugmentOptions {
             ..DesConfig::default()
         };
         config.validate().map_err(|e| flag_error(&e))?;
+        let validate = match args.validate {
+            Some(url) => {
+                let timeout = super::robot_args::motion_flags(args.time_scale, args.timeout_s)?;
+                let source_seed = match args.source_seed {
+                    Some(seed) => seed,
+                    None => seed_in_name(&args.file).ok_or_else(|| {
+                        AppError::InvalidArgument(format!(
+                            "--validate needs --source-seed: {} does not end in _s<seed>",
+                            args.file.display()
+                        ))
+                    })?,
+                };
+                Some(ValidateOptions {
+                    url,
+                    token: args.token,
+                    source_seed,
+                    time_scale: args.time_scale,
+                    timeout,
+                })
+            }
+            None => None,
+        };
         Ok(Self {
             input: args.file,
             count: args.count,
@@ -57,6 +108,23 @@ impl TryFrom<AugmentArgs> for AugmentOptions {
             out: args.out,
             compression: args.compression.into(),
             force: args.force,
+            validate,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::seed_in_name;
+
+    #[test]
+    fn the_recorders_names_give_their_seed() {
+        assert_eq!(seed_in_name(Path::new("runs/lift_s7.npz")), Some(7));
+        assert_eq!(seed_in_name(Path::new("stackon_s120.npz")), Some(120));
+        assert_eq!(seed_in_name(Path::new("lift_s.npz")), None);
+        assert_eq!(seed_in_name(Path::new("lift_s7x.npz")), None);
+        assert_eq!(seed_in_name(Path::new("episode.npz")), None);
     }
 }

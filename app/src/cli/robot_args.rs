@@ -110,7 +110,7 @@ impl TryFrom<RobotArgs> for ServerConfig {
 }
 
 /// Check `--time-scale` and `--timeout-s` (shared by `replay` and `drive`); the timeout.
-fn motion_flags(time_scale: f64, timeout_s: f64) -> Result<Duration, AppError> {
+pub(super) fn motion_flags(time_scale: f64, timeout_s: f64) -> Result<Duration, AppError> {
     if !(time_scale.is_finite() && (0.1..=100.0).contains(&time_scale)) {
         return Err(AppError::InvalidArgument(format!(
             "--time-scale must be in 0.1..=100, not {time_scale}"
@@ -198,9 +198,10 @@ pub struct DriveArgs {
     /// Stretch time by this factor (2: half the speed).
     #[arg(long, default_value_t = 1.0)]
     pub time_scale: f64,
-    /// The instruction given to the policy.
-    #[arg(long, default_value = "pick up the cube and place it on the table")]
-    pub instruction: String,
+    /// The instruction given to the policy (default: the simulator's task, as its episode
+    /// status names it, else "pick up the cube and place it on the table").
+    #[arg(long)]
+    pub instruction: Option<String>,
     /// Execute every chunk without asking (otherwise each is previewed and confirmed at the prompt).
     #[arg(long)]
     pub auto_confirm: bool,

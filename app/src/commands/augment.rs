@@ -3,7 +3,8 @@
 //! file has neither a `foreground` nor a `labels` layer, analyses the scene once, then writes
 //! the outputs and `des.json` through [`umr_core::des::export`] (atomic, never over the source;
 //! `des.json` rewritten after every episode so that an interrupted run describes exactly the
-//! files it left).
+//! files it left). With `--validate URL` every variant is first replayed in a simulator behind
+//! the robot link ([`super::sim_check`]) and written only when it succeeds there.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -11,13 +12,16 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use umr_core::des::{Des, DesConfig, ExportError, ExportEvent, ExportOptions, export};
+use umr_core::des::{
+    Des, DesConfig, DesReport, ExportError, ExportEvent, ExportOptions, export, export_checked,
+};
 use umr_core::episode::layer_names::{FOREGROUND, LABELS};
 use umr_core::episode::{Compression, read_npz_file};
 use umr_core::error::InFile;
 use umr_core::segmentation::{TeacherConfig, segment};
 
 use super::output_guard::check_outputs;
+use super::sim_check::{SimCheck, ValidateOptions};
 use crate::AppError;
 
 /// What `augment` does.
@@ -37,6 +41,8 @@ pub struct AugmentOptions {
     pub compression: Compression,
     /// Replace existing outputs.
     pub force: bool,
+    /// Check every variant in a simulator first.
+    pub validate: Option<ValidateOptions>,
 }
 
 impl AugmentOptions {
@@ -53,30 +59,77 @@ impl AugmentOptions {
     }
 }
 
-/// Time spent drawing and editing (from each `Next` to its `Writing`, or to its `Done` for an
-/// output given up) and writing (from `Writing` to `Done`).
+/// What an export is doing between two events.
+#[derive(Default, Clone, Copy)]
+enum Phase {
+    #[default]
+    Edit,
+    Check,
+    Write,
+}
+
+/// Time spent drawing and editing (from each `Next` to its `Checking` or `Writing`, or to its
+/// `Done` for an output given up), checking (from `Checking` on) and writing (from `Writing` to
+/// `Done`).
 #[derive(Default)]
 struct Timing {
     mark: Option<Instant>,
+    phase: Phase,
     edit: Duration,
+    check: Duration,
     write: Duration,
-    writing: bool,
 }
 
 impl Timing {
     fn observe(&mut self, event: ExportEvent) {
         let now = Instant::now();
         let since = self.mark.map_or(Duration::ZERO, |m| now - m);
-        match event {
-            ExportEvent::Next { .. } => self.writing = false,
-            ExportEvent::Writing { .. } => {
-                self.edit += since;
-                self.writing = true;
-            }
-            ExportEvent::Done { .. } if self.writing => self.write += since,
-            ExportEvent::Done { .. } => self.edit += since,
+        if !matches!(event, ExportEvent::Next { .. }) {
+            *match self.phase {
+                Phase::Edit => &mut self.edit,
+                Phase::Check => &mut self.check,
+                Phase::Write => &mut self.write,
+            } += since;
         }
+        self.phase = match event {
+            ExportEvent::Next { .. } | ExportEvent::Done { .. } => Phase::Edit,
+            ExportEvent::Checking { .. } => Phase::Check,
+            ExportEvent::Writing { .. } => Phase::Write,
+        };
         self.mark = Some(now);
+    }
+}
+
+/// Connect to the simulator and replay the unedited source, which must succeed.
+fn start_validation<'a>(
+    validate: &ValidateOptions,
+    des: &Des,
+    stop: &'a AtomicBool,
+    report: &mut String,
+) -> Result<SimCheck<'a>, AppError> {
+    let mut sim = SimCheck::connect(validate.clone(), stop)?;
+    let checked = Instant::now();
+    if let Err(error) = sim.check_source(des.source()) {
+        sim.finish();
+        return Err(error);
+    }
+    let _ = writeln!(
+        report,
+        "the source, replayed unedited in the simulator, succeeded ({:.1} s)",
+        checked.elapsed().as_secs_f64()
+    );
+    Ok(sim)
+}
+
+/// With `--force`: a file an earlier run left at the name of an output this run dropped or gave
+/// up is not this run's, and `des.json` does not list it.
+fn remove_stale_outputs(options: &AugmentOptions, export: &ExportOptions, record: &DesReport) {
+    let paths = export.paths();
+    for gone in record.dropped.iter().chain(&record.failed) {
+        let index = gone.seed.wrapping_sub(options.seed);
+        if let Some(path) = usize::try_from(index).ok().and_then(|i| paths.get(i)) {
+            let _ = std::fs::remove_file(path);
+        }
     }
 }
 
@@ -114,8 +167,12 @@ pub fn run(
     let des = Des::new(Arc::new(episode), options.config.clone())
         .map_err(|error| InFile::new(input.display(), error))?;
     let analysis_s = analysed.elapsed().as_secs_f64();
+    let mut sim = match &options.validate {
+        Some(validate) => Some(start_validation(validate, &des, stop, &mut report)?),
+        None => None,
+    };
     let mut timing = Timing::default();
-    let summary = export(&des, &export_options, &mut |event| {
+    let mut observer = |event| {
         timing.observe(event);
         match event {
             ExportEvent::Next { .. } => !stop.load(Ordering::Relaxed),
@@ -123,16 +180,40 @@ pub fn run(
                 progress(index + 1, total);
                 true
             }
-            ExportEvent::Writing { .. } => true,
+            ExportEvent::Writing { .. } | ExportEvent::Checking { .. } => true,
         }
-    })
-    .map_err(|error| match error {
+    };
+    let exported = match sim.as_mut() {
+        Some(sim) => export_checked(&des, &export_options, &mut observer, &mut |a, edited| {
+            sim.check(&des, a, edited)
+        }),
+        None => export(&des, &export_options, &mut observer),
+    };
+    let validation = sim.map(|sim| {
+        let counts = (sim.succeeded, sim.tried);
+        sim.finish();
+        counts
+    });
+    let summary = exported.map_err(|error| match error {
         ExportError::Des(error) => AppError::from(InFile::new(input.display(), error)),
         other => AppError::from(other),
     })?;
     let written = summary.report.episodes.len();
     if summary.interrupted {
         let _ = writeln!(report, "interrupted after {written} episodes");
+    }
+    if options.force {
+        remove_stale_outputs(options, &export_options, &summary.report);
+    }
+    if let Some((succeeded, tried)) = validation {
+        let _ = writeln!(
+            report,
+            "validation: {succeeded} of {tried} variant(s) succeeded in the simulator ({:.0} %), \
+             {} dropped (listed in des.json); {:.1} s of replays",
+            100.0 * succeeded as f64 / tried.max(1) as f64,
+            summary.report.dropped.len(),
+            timing.check.as_secs_f64()
+        );
     }
     let stages: Vec<String> = des.stages().iter().map(ToString::to_string).collect();
     let (edit_s, write_s) = (timing.edit.as_secs_f64(), timing.write.as_secs_f64());

@@ -16,17 +16,15 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use serde_json::{Value, json};
-use umr_core::geometry::{Action, se3};
-use umr_core::policy::batch::{Observation, pose_of};
+use umr_core::geometry::se3;
 use umr_core::policy::checkpoint::load;
-use umr_core::policy::infer::Inference;
 use umr_core::policy::model::Policy;
-use umr_core::robot::trajectory::Trajectory;
 use web_time::Instant;
 
 use super::link_motion::{arm, disarm, follow, link_error, refusal, wait};
 use crate::AppError;
 use crate::robot_link::RobotLink;
+use crate::robot_link::policy_chunk::{ChunkRequest, next_chunk};
 
 /// What `umr drive` does.
 #[derive(Debug, Clone)]
@@ -47,8 +45,9 @@ pub struct DriveOptions {
     pub max_chunks: usize,
     /// Time stretch of the chunks (1: the 20 Hz the policy was trained at).
     pub time_scale: f64,
-    /// The instruction given to the policy.
-    pub instruction: String,
+    /// The instruction given to the policy (none: the simulator's, from its episode status,
+    /// else [`DEFAULT_INSTRUCTION`]).
+    pub instruction: Option<String>,
     /// Execute without asking.
     pub auto_confirm: bool,
     /// How long to wait for the robot.
@@ -56,9 +55,6 @@ pub struct DriveOptions {
     /// JSON output.
     pub json: bool,
 }
-
-/// The policy's training rate: one action every 50 ms.
-const ACTION_PERIOD_S: f64 = 0.05;
 
 /// One episode's outcome.
 #[derive(Debug, Clone, Default)]
@@ -81,6 +77,22 @@ fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
     )]
     let rank = ((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
     Some(sorted[rank - 1])
+}
+
+/// The instruction without `--instruction` and a simulator that names its task.
+pub const DEFAULT_INSTRUCTION: &str = "pick up the cube and place it on the table";
+
+/// `--instruction`, else the simulator's (`instruction` in its episode status), else the default.
+fn instruction_of(link: &RobotLink, options: &DriveOptions) -> String {
+    options.instruction.clone().unwrap_or_else(|| {
+        link.robot()
+            .episode
+            .as_ref()
+            .and_then(|e| e.get("instruction"))
+            .and_then(Value::as_str)
+            .unwrap_or(DEFAULT_INSTRUCTION)
+            .to_owned()
+    })
 }
 
 fn episode_succeeded(link: &RobotLink) -> bool {
@@ -252,46 +264,24 @@ fn drive_episode(
         })?;
         let observed_at = Instant::now();
         last_cloud = link.robot().clouds_received;
-        let robot = link.robot();
-        let (Some(cloud), Some(base_from_ee)) = (robot.cloud.clone(), robot.base_from_ee) else {
-            return Err(link_error("no view or pose of the robot"));
-        };
-        if cloud.header.frame_id != robot.frame_id {
-            return Err(link_error(format!(
-                "/umr/points is in frame {:?} but the robot reports its pose in {:?}: the policy needs both in one frame",
-                cloud.header.frame_id, robot.frame_id
-            )));
-        }
-        if cloud.points.is_empty() {
-            return Err(link_error("/umr/points has no points"));
-        }
-        let observation = Observation::from_cloud(
-            &cloud.points,
-            cloud.colors.as_deref(),
-            base_from_ee,
-            gripper_command,
-            &options.instruction,
-            policy.config(),
-            u64::from(options.seed),
-        );
-        let prediction = Inference::new(policy, meta.stats(), observation, u64::from(options.seed))
-            .and_then(Inference::finish)?;
-        let actions: Vec<Action> = prediction
-            .ego
-            .iter()
-            .take(options.execute)
-            .map(|v| Action {
-                pose: pose_of(v),
-                gripper: if v[9] >= 0.5 { 1.0 } else { 0.0 },
-            })
-            .collect();
-        let trajectory = Trajectory::from_ego_chunk(
-            &actions,
-            ACTION_PERIOD_S * options.time_scale,
-            &base_from_ee,
-            gripper_command,
+        let base_from_ee = link
+            .robot()
+            .base_from_ee
+            .ok_or_else(|| link_error("no pose of the robot"))?;
+        let chunk = next_chunk(
+            link.robot(),
+            policy,
+            meta.stats(),
+            &ChunkRequest {
+                instruction: &instruction_of(link, options),
+                gripper_command,
+                execute: options.execute,
+                time_scale: options.time_scale,
+                seed: u64::from(options.seed),
+            },
         )
-        .map_err(|e| AppError::InvalidArgument(e.to_string()))?;
+        .map_err(|e| link_error(e.to_string()))?;
+        let (actions, trajectory) = (chunk.actions, chunk.trajectory);
         let end = trajectory
             .points
             .last()

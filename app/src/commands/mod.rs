@@ -15,6 +15,7 @@ pub mod render;
 pub mod replay;
 pub mod robot;
 pub mod segment;
+pub mod sim_check;
 pub mod teacher_cache;
 pub mod train;
 pub mod training_plot;

@@ -375,6 +375,8 @@ pub struct RobotOverlay {
     pub accepted: bool,
     /// The robot's live end-effector pose in W.
     pub live: Option<Isometry3<f64>>,
+    /// The robot's live view (`/umr/points`) in W, in its colours (empty: not shown).
+    pub view: Vec<PointInstance>,
 }
 
 /// The colour of an accepted preview path.
@@ -448,6 +450,7 @@ pub fn overlay_with_extras(
         if let Some(live) = &robot.live {
             out.triad(live, 0.05, Some(ROBOT_LIVE_COLOR));
         }
+        out.ghosts.extend_from_slice(&robot.view);
     }
     if let Some(gizmo) = extras.gizmo {
         let c = Point3::from(gizmo.centre);

@@ -12,6 +12,7 @@ use std::sync::Arc;
 
 use serde_json::{Value, json};
 use umr_core::geometry::Pose;
+use umr_core::robot::episode_start::EpisodeStart;
 use umr_core::robot::json_fields::Field;
 use umr_core::robot::messages::{self, PoseStamped};
 use umr_core::robot::point_cloud::PointCloud;
@@ -135,7 +136,7 @@ pub struct RobotLink {
     last_ping: Option<Instant>,
     commanding: bool,
     watch_scene: bool,
-    advertised_episode_seed: bool,
+    advertised_episode_topics: Vec<&'static str>,
 }
 
 impl std::fmt::Debug for RobotLink {
@@ -192,7 +193,7 @@ impl RobotLink {
             last_ping: None,
             commanding: false,
             watch_scene: false,
-            advertised_episode_seed: false,
+            advertised_episode_topics: Vec::new(),
         })
     }
 
@@ -289,16 +290,28 @@ impl RobotLink {
 
     /// Ask the simulator behind the link for a new episode whose initial state `seed` fixes.
     pub fn new_episode(&mut self, seed: u32) {
-        if !self.advertised_episode_seed {
-            self.advertised_episode_seed = true;
-            self.send_op(&Op::Advertise {
-                id: None,
-                topic: topics::EPISODE_SEED.to_owned(),
-                msg_type: topics::UINT32.to_owned(),
-            });
-        }
+        self.advertise_episode_topic(topics::EPISODE_SEED, topics::UINT32);
         self.robot.episode = None;
         self.publish(topics::EPISODE_SEED, json!({ "data": seed }));
+    }
+
+    /// Ask the simulator behind the link for a new episode with objects moved after the seeded
+    /// placement (`/umr/episode_start`); its status carries `start.id` as `start_id`.
+    pub fn start_episode(&mut self, start: &EpisodeStart) {
+        self.advertise_episode_topic(topics::EPISODE_START, topics::STRING);
+        self.robot.episode = None;
+        self.publish(topics::EPISODE_START, start.message());
+    }
+
+    fn advertise_episode_topic(&mut self, topic: &'static str, msg_type: &str) {
+        if !self.advertised_episode_topics.contains(&topic) {
+            self.advertised_episode_topics.push(topic);
+            self.send_op(&Op::Advertise {
+                id: None,
+                topic: topic.to_owned(),
+                msg_type: msg_type.to_owned(),
+            });
+        }
     }
 
     fn on_open(&mut self) {
@@ -326,7 +339,7 @@ impl RobotLink {
         if self.watch_scene {
             self.subscribe_scene();
         }
-        self.advertised_episode_seed = false;
+        self.advertised_episode_topics.clear();
         for (topic, msg_type) in [
             (topics::EE_TRAJECTORY, topics::MULTI_DOF_JOINT_TRAJECTORY),
             (topics::GRIPPER_TRAJECTORY, topics::JOINT_TRAJECTORY),

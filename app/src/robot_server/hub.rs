@@ -142,7 +142,7 @@ const OWN_SERVICES: [(&str, &str); 4] = [
 ];
 
 /// The topics whose types are fixed by the robot link.
-const KNOWN_TYPES: [(&str, &str); 12] = [
+const KNOWN_TYPES: [(&str, &str); 13] = [
     (topics::EE_STATE, topics::POSE_STAMPED),
     (topics::GRIPPER_STATE, topics::FLOAT64),
     (topics::ESTOP_STATE, topics::BOOL),
@@ -154,6 +154,7 @@ const KNOWN_TYPES: [(&str, &str); 12] = [
     (topics::POINTS, topics::POINT_CLOUD2),
     (topics::CLOCK, topics::CLOCK_TYPE),
     (topics::EPISODE_SEED, topics::UINT32),
+    (topics::EPISODE_START, topics::STRING),
     (topics::EPISODE_STATUS, topics::STRING),
 ];
 

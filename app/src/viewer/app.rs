@@ -179,7 +179,8 @@ impl ViewerApp {
         self.handle_input(ui.ctx());
         self.foreground.poll(&mut self.state, ui.ctx());
         self.policy.tick(&mut self.state);
-        self.robot.tick(&mut self.state, ui.ctx());
+        self.robot
+            .tick(&mut self.state, self.policy.loaded(), ui.ctx());
         egui::Panel::top("umr_top").show(ui, |ui| self.top_bar.ui(&mut self.state, ui));
         egui::Panel::left("umr_controls")
             .default_size(LEFT_PANEL_WIDTH)
@@ -194,7 +195,8 @@ impl ViewerApp {
                     self.policy.ui(&mut self.state, ui);
                     ui.separator();
                     let chunk = self.policy.ego_chunk();
-                    self.robot.ui(&mut self.state, chunk, ui);
+                    self.robot
+                        .ui(&mut self.state, chunk, self.policy.loaded(), ui);
                 });
             });
         egui::Panel::bottom("umr_timeline").show(ui, |ui| {

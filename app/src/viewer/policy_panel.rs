@@ -122,6 +122,12 @@ impl PolicyPanel {
         Some((shown.frame, actions))
     }
 
+    /// The loaded checkpoint, if any.
+    #[must_use]
+    pub fn loaded(&self) -> Option<&LoadedPolicy> {
+        self.model.as_ref()
+    }
+
     /// The error of the last load, if it failed.
     #[must_use]
     pub fn load_error(&self) -> Option<&str> {

@@ -14,19 +14,31 @@
 //! In Teleop, I/K, J/L and U/O move the target ±1 cm along the base's x, y and z (also the
 //! drag values); while teleoperating, each move is sent at once.
 //!
+//! "Policy on the robot's view" closes the loop as `umr drive` does, with a person confirming
+//! each chunk: the Policy panel's checkpoint predicts from the robot's latest `/umr/points` and
+//! pose ([`crate::robot_link::policy_chunk`]), the first K actions of the Ego chunk are
+//! previewed re-anchored at the robot, and after each executed chunk the next is predicted from
+//! a view taken after it and put to Confirm again, until the episode succeeds
+//! (`/umr/episode_status`) or the person stops. The robot's view is drawn in its own frame,
+//! taken as the viewer's W (a simulator's world is the world of its demonstrations), with the
+//! robot's hand and the path; New episode asks a simulator behind the link for a seeded one.
+//!
 //! Execute asks for an explicit Confirm while the preview is shown (arming first if needed).
 //! Stop and E-stop are always one click away while connected, and Esc is the e-stop. The
 //! heartbeat is sent from the UI thread every 50 ms while commanding: if the UI stalls, the
 //! server stops the robot. A dropped connection shows at once and nothing more is sent.
 
+use serde_json::Value;
 use umr_core::geometry::{Action, Pose, se3};
 use umr_core::robot::rosbridge::Level;
 use umr_core::robot::trajectory::{Trajectory, TrajectoryPoint};
 use web_time::{Duration, Instant};
 
+use super::policy_source::LoadedPolicy;
 use super::state::ViewerState;
-use crate::render::scene::RobotOverlay;
-use crate::robot_link::{LinkEvent, LinkState, RobotLink};
+use crate::render::scene::{PointInstance, RobotOverlay};
+use crate::robot_link::policy_chunk::{ChunkRequest, next_chunk};
+use crate::robot_link::{LinkEvent, LinkState, RobotLink, RobotState};
 
 /// The default URL: a local `umr robot` or `rosbridge_server`.
 pub const DEFAULT_URL: &str = "ws://127.0.0.1:9090";
@@ -42,6 +54,47 @@ pub enum PreviewSource {
     Policy,
     /// A teleoperation target offset from the robot's pose.
     Teleop,
+    /// The policy's chunk predicted from the robot's live view.
+    LivePolicy,
+}
+
+/// The policy on the robot's view: its settings and where the loop is.
+#[derive(Debug, Clone)]
+struct LiveDrive {
+    /// Actions of each chunk to execute (the paper's 28 of 32).
+    execute: usize,
+    /// Seed of the subsampling and the flow's noise.
+    seed: u64,
+    /// The seed New episode asks for.
+    episode_seed: u32,
+    /// The gripper command in force: the observation's gripper state.
+    gripper_command: f64,
+    /// After each executed chunk, predict the next and ask for Confirm.
+    keep_going: bool,
+    /// The view count when the last chunk ended: the next chunk waits for a newer view.
+    waiting_for_view: Option<u64>,
+    /// Chunks executed in this episode.
+    chunks: usize,
+    /// How long the last prediction took (ms).
+    latency_ms: Option<f64>,
+    /// The gripper command the chunk previewed ends with.
+    previewed_gripper: Option<f64>,
+}
+
+impl Default for LiveDrive {
+    fn default() -> Self {
+        Self {
+            execute: 28,
+            seed: 0,
+            episode_seed: 0,
+            gripper_command: 0.0,
+            keep_going: true,
+            waiting_for_view: None,
+            chunks: 0,
+            latency_ms: None,
+            previewed_gripper: None,
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -85,6 +138,12 @@ pub struct RobotStatus {
     pub executed: usize,
     /// The last message (a refusal, a drop, an error).
     pub message: Option<String>,
+    /// Points in the robot's latest view (`/umr/points`), once watched.
+    pub view_points: Option<usize>,
+    /// Chunks the policy on the robot's view executed in this episode.
+    pub live_chunks: usize,
+    /// Whether the simulator's episode succeeded (`/umr/episode_status`).
+    pub episode_succeeded: Option<bool>,
 }
 
 /// The Robot panel.
@@ -104,6 +163,7 @@ pub struct RobotPanel {
     execution: Option<Execution>,
     executed: usize,
     message: Option<String>,
+    live: LiveDrive,
 }
 
 impl Default for RobotPanel {
@@ -123,6 +183,7 @@ impl Default for RobotPanel {
             execution: None,
             executed: 0,
             message: None,
+            live: LiveDrive::default(),
         }
     }
 }
@@ -136,6 +197,36 @@ impl RobotPanel {
     /// Choose what the preview is made of.
     pub fn set_source(&mut self, source: PreviewSource) {
         self.source = source;
+        self.preview = None;
+        self.confirming = false;
+        self.live.waiting_for_view = None;
+        if source == PreviewSource::LivePolicy
+            && let Some(link) = &mut self.link
+        {
+            link.watch_scene();
+        }
+    }
+
+    /// Actions of each live chunk to execute (1 ..= 32).
+    pub fn set_live_execute(&mut self, actions: usize) {
+        self.live.execute = actions.clamp(1, 32);
+    }
+
+    /// After each executed live chunk, predict the next and ask for Confirm (or not).
+    pub fn set_live_keep_going(&mut self, on: bool) {
+        self.live.keep_going = on;
+    }
+
+    /// Ask the simulator behind the link for a new episode with `seed`; the live loop starts
+    /// over (gripper open, no chunk executed).
+    pub fn new_episode(&mut self, seed: u32) {
+        let Some(link) = &mut self.link else { return };
+        link.watch_scene();
+        link.new_episode(seed);
+        self.live.episode_seed = seed;
+        self.live.gripper_command = 0.0;
+        self.live.chunks = 0;
+        self.live.waiting_for_view = None;
         self.preview = None;
         self.confirming = false;
     }
@@ -157,7 +248,10 @@ impl RobotPanel {
             None => RobotLink::connect(&self.url, token),
         };
         match result {
-            Ok(link) => {
+            Ok(mut link) => {
+                if self.source == PreviewSource::LivePolicy {
+                    link.watch_scene();
+                }
                 self.link = Some(link);
                 self.message = None;
             }
@@ -206,7 +300,18 @@ impl RobotPanel {
             progress: self.progress(Instant::now()),
             executed: self.executed,
             message: self.message.clone(),
+            view_points: link
+                .and_then(|l| l.robot().cloud.as_ref())
+                .map(|c| c.points.len()),
+            live_chunks: self.live.chunks,
+            episode_succeeded: link.and_then(episode_succeeded),
         }
+    }
+
+    /// What the robot last reported, while connected.
+    #[must_use]
+    pub fn robot_state(&self) -> Option<RobotState> {
+        self.link.as_ref().map(|l| l.robot().clone())
     }
 
     fn progress(&self, now: Instant) -> Option<f64> {
@@ -232,6 +337,71 @@ impl RobotPanel {
                 self.message = Some(why);
             }
         }
+    }
+
+    /// Predict the next chunk from the robot's live view with `model` and preview it.
+    pub fn preview_live(&mut self, state: &ViewerState, model: Option<&LoadedPolicy>) {
+        self.confirming = false;
+        match self.build_live(state, model) {
+            Ok(preview) => {
+                self.anchor = Some(preview.world_from_base);
+                self.preview = Some(preview);
+                self.message = None;
+            }
+            Err(why) => {
+                self.preview = None;
+                self.message = Some(why);
+            }
+        }
+    }
+
+    fn build_live(
+        &mut self,
+        state: &ViewerState,
+        model: Option<&LoadedPolicy>,
+    ) -> Result<Preview, String> {
+        let model = model.ok_or("open the Policy panel to load a checkpoint first")?;
+        let link = self.link.as_ref().ok_or("not connected")?;
+        let started = Instant::now();
+        // The simulator's task, else the open demonstration's.
+        let instruction = link
+            .robot()
+            .episode
+            .as_ref()
+            .and_then(|e| e.get("instruction"))
+            .and_then(Value::as_str)
+            .map(str::to_owned)
+            .or_else(|| {
+                state
+                    .episode()
+                    .and_then(|e| e.instruction())
+                    .map(str::to_owned)
+            })
+            .unwrap_or_default();
+        let chunk = next_chunk(
+            link.robot(),
+            &model.policy,
+            model.meta.stats(),
+            &ChunkRequest {
+                instruction: &instruction,
+                gripper_command: self.live.gripper_command,
+                execute: self.live.execute,
+                time_scale: self.time_scale,
+                seed: self.live.seed,
+            },
+        )
+        .map_err(|e| e.to_string())?;
+        self.live.latency_ms = Some(started.elapsed().as_secs_f64() * 1e3);
+        self.live.previewed_gripper = Some(chunk.gripper_command);
+        let verdict = link.verdict(&chunk.trajectory).map_err(|e| e.to_string());
+        Ok(Preview {
+            source: PreviewSource::LivePolicy,
+            trajectory: chunk.trajectory,
+            verdict,
+            // The robot's frame is drawn as W (see the module docs).
+            world_from_base: Pose::identity(),
+            teleop_target: None,
+        })
     }
 
     fn build(
@@ -272,6 +442,9 @@ impl RobotPanel {
                 let t = Trajectory::from_ego_chunk(&chunk, dt_s, &base_from_ee, gripper)
                     .map_err(|e| e.to_string())?;
                 (frame, t, None)
+            }
+            PreviewSource::LivePolicy => {
+                return Err("the live policy previews through preview_live".into());
             }
             PreviewSource::Teleop => {
                 let [x, y, z] = self.teleop_offset_cm.map(|c| c * 1e-2);
@@ -378,6 +551,11 @@ impl RobotPanel {
                     teleop: preview.teleop_target.is_some(),
                 });
                 self.message = None;
+                if preview.source == PreviewSource::LivePolicy
+                    && let Some(gripper) = self.live.previewed_gripper
+                {
+                    self.live.gripper_command = gripper;
+                }
             }
             Err(e) => self.message = Some(e.to_string()),
         }
@@ -405,7 +583,12 @@ impl RobotPanel {
     }
 
     /// Handle the link and keep the overlay current; called every frame, open or not.
-    pub fn tick(&mut self, state: &mut ViewerState, ctx: &egui::Context) {
+    pub fn tick(
+        &mut self,
+        state: &mut ViewerState,
+        model: Option<&LoadedPolicy>,
+        ctx: &egui::Context,
+    ) {
         let now = Instant::now();
         if self.link.is_some() && ctx.input(|i| i.key_pressed(egui::Key::Escape)) {
             self.estop(now);
@@ -427,11 +610,38 @@ impl RobotPanel {
             }
         }
         self.poll(now);
+        self.continue_live(state, model);
         if self.link.is_some() {
             ctx.request_repaint_after(REPAINT);
         }
         self.anchor_on_first_pose(state);
         state.set_robot_overlay(self.overlay());
+    }
+
+    /// After a live chunk ended: once a newer view arrives, predict the next chunk and ask for
+    /// Confirm, or stop when the episode succeeded (without a UI: the page's hooks and tests).
+    pub fn continue_live(&mut self, state: &ViewerState, model: Option<&LoadedPolicy>) {
+        let Some(seen) = self.live.waiting_for_view else {
+            return;
+        };
+        let Some(link) = &self.link else {
+            self.live.waiting_for_view = None;
+            return;
+        };
+        if episode_succeeded(link) == Some(true) {
+            self.live.waiting_for_view = None;
+            self.message = Some(format!(
+                "the episode succeeded after {} chunk(s)",
+                self.live.chunks
+            ));
+            return;
+        }
+        if link.robot().clouds_received <= seen {
+            return;
+        }
+        self.live.waiting_for_view = None;
+        self.preview_live(state, model);
+        self.request_execute();
     }
 
     /// Move the teleop target by `step_cm` (base frame). While teleoperating, the new target is
@@ -519,6 +729,12 @@ impl RobotPanel {
             self.executed += 1;
             if let Some(link) = &mut self.link {
                 link.finish();
+                if self.preview.as_ref().map(|p| p.source) == Some(PreviewSource::LivePolicy) {
+                    self.live.chunks += 1;
+                    if self.live.keep_going {
+                        self.live.waiting_for_view = Some(link.robot().clouds_received);
+                    }
+                }
             }
         }
         // The link stops commanding when the server stopped the motion or the link dropped.
@@ -535,7 +751,33 @@ impl RobotPanel {
             .and_then(|l| l.robot().base_from_ee)
             .map(|p| world_from_base * p);
         let preview = self.preview.as_ref();
+        let view = match (&self.source, self.link.as_ref()) {
+            (PreviewSource::LivePolicy, Some(link)) => {
+                link.robot().cloud.as_ref().map_or_else(Vec::new, |cloud| {
+                    let to_world = world_from_base.cast::<f32>();
+                    cloud
+                        .points
+                        .iter()
+                        .enumerate()
+                        .map(|(i, p)| {
+                            let [r, g, b] = cloud
+                                .colors
+                                .as_ref()
+                                .and_then(|c| c.get(i).copied())
+                                .unwrap_or([160, 160, 160]);
+                            let w = to_world * nalgebra::Point3::from(*p);
+                            PointInstance {
+                                position: [w.x, w.y, w.z],
+                                color: [r, g, b, 255],
+                            }
+                        })
+                        .collect()
+                })
+            }
+            _ => Vec::new(),
+        };
         Some(RobotOverlay {
+            view,
             path: preview.map_or_else(Vec::new, |p| {
                 p.trajectory
                     .points
@@ -554,6 +796,10 @@ impl RobotPanel {
         if self.anchor.is_some() {
             return;
         }
+        if self.source == PreviewSource::LivePolicy && self.link.is_some() {
+            self.anchor = Some(Pose::identity());
+            return;
+        }
         let pose = self.link.as_ref().and_then(|l| l.robot().base_from_ee);
         let c = state
             .episode()
@@ -563,22 +809,25 @@ impl RobotPanel {
         }
     }
 
-    /// Draw the panel; `policy` is the Policy panel's Ego chunk and its frame.
+    /// Draw the panel; `policy` is the Policy panel's Ego chunk and its frame, `model` its
+    /// checkpoint (for the policy on the robot's view).
     pub fn ui(
         &mut self,
         state: &mut ViewerState,
         policy: Option<(usize, Vec<Action>)>,
+        model: Option<&LoadedPolicy>,
         ui: &mut egui::Ui,
     ) {
         egui::CollapsingHeader::new("Robot")
             .default_open(false)
-            .show(ui, |ui| self.body(state, policy, ui));
+            .show(ui, |ui| self.body(state, policy, model, ui));
     }
 
     fn body(
         &mut self,
         state: &mut ViewerState,
         policy: Option<(usize, Vec<Action>)>,
+        model: Option<&LoadedPolicy>,
         ui: &mut egui::Ui,
     ) {
         let now = Instant::now();
@@ -629,7 +878,7 @@ impl RobotPanel {
         }
         self.state_ui(now, ui);
         ui.separator();
-        self.preview_ui(state, policy, now, ui);
+        self.preview_ui(state, policy, model, now, ui);
     }
 
     /// The robot's state, Stop, E-stop and arming.
@@ -689,14 +938,22 @@ impl RobotPanel {
         &mut self,
         state: &mut ViewerState,
         policy: Option<(usize, Vec<Action>)>,
+        model: Option<&LoadedPolicy>,
         now: Instant,
         ui: &mut egui::Ui,
     ) {
         let red = egui::Color32::from_rgb(230, 80, 80);
         self.settings_ui(ui);
+        if self.source == PreviewSource::LivePolicy {
+            self.live_ui(model.is_some(), ui);
+        }
         ui.horizontal(|ui| {
             if ui.button("Preview").clicked() {
-                self.preview(state, policy);
+                if self.source == PreviewSource::LivePolicy {
+                    self.preview_live(state, model);
+                } else {
+                    self.preview(state, policy);
+                }
             }
             let can_execute = self.preview.as_ref().is_some_and(|p| p.verdict.is_ok())
                 && self.execution.is_none();
@@ -712,6 +969,7 @@ impl RobotPanel {
                 PreviewSource::Demonstration => "demonstration",
                 PreviewSource::Policy => "policy chunk",
                 PreviewSource::Teleop => "teleop target",
+                PreviewSource::LivePolicy => "policy chunk on the robot's view",
             };
             ui.label(format!(
                 "{what}: {} points, {:.2} s",
@@ -758,6 +1016,64 @@ impl RobotPanel {
             }
         }
     }
+    /// The policy on the robot's view: what the robot shows, the episode, the loop's settings.
+    fn live_ui(&mut self, has_model: bool, ui: &mut egui::Ui) {
+        let Some(link) = &self.link else { return };
+        let robot = link.robot();
+        match (&robot.cloud, &robot.cloud_error) {
+            (_, Some(why)) => {
+                ui.colored_label(
+                    egui::Color32::from_rgb(230, 80, 80),
+                    format!("/umr/points: {why}"),
+                );
+            }
+            (Some(cloud), None) => {
+                ui.label(format!(
+                    "view: {} points in {:?} ({} received)",
+                    cloud.points.len(),
+                    cloud.header.frame_id,
+                    robot.clouds_received
+                ));
+            }
+            (None, None) => {
+                ui.weak("no view yet: the robot publishes none on /umr/points");
+            }
+        }
+        if let Some(status) = &robot.episode {
+            let field = |name: &str| status.get(name).map_or("?".to_owned(), ToString::to_string);
+            ui.label(format!(
+                "episode: seed {}, step {}, succeeded {}; {} chunk(s) executed",
+                field("seed"),
+                field("step"),
+                field("succeeded"),
+                self.live.chunks
+            ));
+        }
+        if !has_model {
+            ui.weak("open the Policy panel to load a checkpoint");
+        }
+        if let Some(ms) = self.live.latency_ms {
+            ui.weak(format!("last prediction {ms:.0} ms"));
+        }
+        ui.horizontal(|ui| {
+            ui.add(
+                egui::DragValue::new(&mut self.live.execute)
+                    .range(1..=32)
+                    .prefix("execute "),
+            );
+            ui.add(egui::DragValue::new(&mut self.live.seed).prefix("seed "));
+            ui.checkbox(&mut self.live.keep_going, "next chunk after each");
+        });
+        ui.horizontal(|ui| {
+            let mut seed = self.live.episode_seed;
+            ui.add(egui::DragValue::new(&mut seed).prefix("episode seed "));
+            self.live.episode_seed = seed;
+            if ui.button("New episode").clicked() {
+                self.new_episode(seed);
+            }
+        });
+    }
+
     /// The preview's source and its settings.
     fn settings_ui(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
@@ -765,6 +1081,7 @@ impl RobotPanel {
                 (PreviewSource::Demonstration, "Demonstration"),
                 (PreviewSource::Policy, "Policy chunk"),
                 (PreviewSource::Teleop, "Teleop"),
+                (PreviewSource::LivePolicy, "Policy on the robot's view"),
             ] {
                 if ui.selectable_label(self.source == source, label).clicked() {
                     self.set_source(source);
@@ -804,4 +1121,13 @@ impl RobotPanel {
             }
         }
     }
+}
+
+/// Whether the simulator's episode succeeded, from its latest `/umr/episode_status`.
+fn episode_succeeded(link: &RobotLink) -> Option<bool> {
+    link.robot()
+        .episode
+        .as_ref()
+        .and_then(|e| e.get("succeeded"))
+        .and_then(Value::as_bool)
 }

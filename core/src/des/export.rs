@@ -2,13 +2,15 @@
 //! output i (seed `S + i`) the episode `<stem>_des_<i>.npz` (atomically) and `des.json`
 //! ([`super::report`]), rewritten after every output so that a run stopped at any point
 //! describes exactly the files it left. An output whose every draw is rejected is listed as
-//! failed, and the run goes on.
+//! failed, and the run goes on. [`export_checked`] also puts every edited episode to a check
+//! before writing it (`umr augment --validate` replays it in a simulator): one that fails is
+//! not written and is listed as dropped, with the check's reason.
 
 use std::path::{Path, PathBuf};
 
 use super::report::{DesReport, FailedDraw};
-use super::{Des, DesError};
-use crate::episode::{Compression, write_npz_file};
+use super::{Augmentation, Des, DesError};
+use crate::episode::{Compression, Episode, write_npz_file};
 use crate::error::EpisodeError;
 use crate::fs::{FileError, write_atomic};
 
@@ -84,7 +86,12 @@ pub enum ExportEvent {
         /// Outputs in all.
         total: usize,
     },
-    /// Output `index` is drawn and edited; writing it starts.
+    /// Output `index` is drawn and edited; its check starts ([`export_checked`] only).
+    Checking {
+        /// Output index.
+        index: usize,
+    },
+    /// Output `index` is drawn, edited (and passed its check); writing it starts.
     Writing {
         /// Output index.
         index: usize,
@@ -130,6 +137,28 @@ pub enum ExportError {
     /// `des.json` could not be serialised.
     #[error("cannot serialise des.json: {0}")]
     Json(#[from] serde_json::Error),
+    /// The check could not go on (not a verdict on the output: its link dropped, say).
+    #[error("the check of output {index} stopped the run: {reason}")]
+    Check {
+        /// The output being checked.
+        index: usize,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// A check of an edited episode (the augmentation, and the episode it makes).
+pub type CheckFn<'a> = dyn FnMut(&Augmentation, &Episode) -> Check + 'a;
+
+/// What a check made of an edited episode.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Check {
+    /// Write it.
+    Keep,
+    /// Do not write it; listed as dropped with this reason.
+    Drop(String),
+    /// Stop the run (the check itself failed); the files written so far stay listed.
+    Abort(String),
 }
 
 /// Write `options.count` augmentations of `des` (see the module docs). `observer` hears every
@@ -139,6 +168,29 @@ pub fn export(
     des: &Des,
     options: &ExportOptions,
     observer: &mut dyn FnMut(ExportEvent) -> bool,
+) -> Result<ExportSummary, ExportError> {
+    export_outputs(des, options, observer, None)
+}
+
+/// As [`export`], with every edited episode put to `check` before it is written (see the
+/// module docs).
+///
+/// # Errors
+/// As [`export`], and [`ExportError::Check`] when the check aborts.
+pub fn export_checked(
+    des: &Des,
+    options: &ExportOptions,
+    observer: &mut dyn FnMut(ExportEvent) -> bool,
+    check: &mut CheckFn<'_>,
+) -> Result<ExportSummary, ExportError> {
+    export_outputs(des, options, observer, Some(check))
+}
+
+fn export_outputs(
+    des: &Des,
+    options: &ExportOptions,
+    observer: &mut dyn FnMut(ExportEvent) -> bool,
+    mut check: Option<&mut CheckFn<'_>>,
 ) -> Result<ExportSummary, ExportError> {
     create_folder(&options.out)?;
     let names = options.file_names();
@@ -153,12 +205,28 @@ pub fn export(
         let seed = options.seed.wrapping_add(index as u64);
         match des.augment(seed) {
             Ok(augmentation) => {
-                observer(ExportEvent::Writing { index });
                 let edited = des.episode(&augmentation)?;
-                write_npz_file(&options.out.join(name), &edited, options.compression)?;
-                report
-                    .episodes
-                    .push(DesReport::episode(des, &augmentation, name));
+                let verdict = match check.as_mut() {
+                    Some(check) => {
+                        observer(ExportEvent::Checking { index });
+                        check(&augmentation, &edited)
+                    }
+                    None => Check::Keep,
+                };
+                match verdict {
+                    Check::Keep => {
+                        observer(ExportEvent::Writing { index });
+                        write_npz_file(&options.out.join(name), &edited, options.compression)?;
+                        report
+                            .episodes
+                            .push(DesReport::episode(des, &augmentation, name));
+                    }
+                    Check::Drop(reason) => report.dropped.push(FailedDraw {
+                        seed,
+                        error: reason,
+                    }),
+                    Check::Abort(reason) => return Err(ExportError::Check { index, reason }),
+                }
             }
             Err(error) => report.failed.push(FailedDraw {
                 seed,

@@ -35,7 +35,9 @@ use std::sync::Arc;
 pub use classes::PointClass;
 pub use config::DesConfig;
 pub use edit::{Edit, Rejection};
-pub use export::{ExportError, ExportEvent, ExportOptions, ExportSummary, export};
+pub use export::{
+    Check, ExportError, ExportEvent, ExportOptions, ExportSummary, export, export_checked,
+};
 pub use objects::SceneObject;
 pub use perturbation::PlanarPerturbation;
 pub use report::{DesReport, EpisodeReport, FailedDraw, ObjectReport};

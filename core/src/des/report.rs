@@ -2,7 +2,8 @@
 //! seed, the objects with their role (`carried`, `place_target`, `obstacle`), whether sampling
 //! perturbs them, their centroid and perturbation `H'_obj H_obj⁻¹` (4×4, row-major), the
 //! stages (half-open, with the object that owns them or `null`) and the draws rejected before it, by
-//! reason; and the outputs for which no draw was accepted.
+//! reason; the outputs for which no draw was accepted; and those whose edited episode failed
+//! its check (`umr augment --validate`), with the reason, and not written.
 
 use std::collections::BTreeMap;
 
@@ -61,6 +62,8 @@ pub struct DesReport {
     pub episodes: Vec<EpisodeReport>,
     /// The outputs given up.
     pub failed: Vec<FailedDraw>,
+    /// The outputs drawn and edited that failed their check, not written.
+    pub dropped: Vec<FailedDraw>,
 }
 
 impl DesReport {
@@ -71,6 +74,7 @@ impl DesReport {
             source: source.into(),
             episodes: Vec::new(),
             failed: Vec::new(),
+            dropped: Vec::new(),
         }
     }
 
@@ -101,9 +105,9 @@ impl DesReport {
         }
     }
 
-    /// Episodes written plus outputs given up.
+    /// Episodes written plus outputs given up or dropped.
     #[must_use]
     pub fn done(&self) -> usize {
-        self.episodes.len() + self.failed.len()
+        self.episodes.len() + self.failed.len() + self.dropped.len()
     }
 }

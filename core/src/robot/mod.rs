@@ -7,6 +7,7 @@
 //! `/umr/ee_state` and takes commands. A demonstration's motion is sent as its Ego Trajectory
 //! (eq. 4) re-anchored at the robot's pose ([`trajectory`]).
 
+pub mod episode_start;
 pub mod gate;
 pub mod json_fields;
 pub mod messages;

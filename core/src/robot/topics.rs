@@ -25,7 +25,11 @@ pub const POINTS: &str = "/umr/points";
 pub const CLOCK: &str = "/clock";
 /// Driver → simulator: start a new episode whose initial state this seed fixes.
 pub const EPISODE_SEED: &str = "/umr/episode_seed";
-/// Simulator → driver: JSON with `seed`, `step`, `reward`, `success`, `succeeded`, `done`.
+/// Driver → simulator: JSON `{id, seed, object_moves}` ([`super::episode_start`]): a new
+/// episode with objects moved after the seeded placement.
+pub const EPISODE_START: &str = "/umr/episode_start";
+/// Simulator → driver: JSON with `seed`, `step`, `reward`, `success`, `succeeded`, `done`,
+/// `start_id` and `error` (of the last [`EPISODE_START`]).
 pub const EPISODE_STATUS: &str = "/umr/episode_status";
 /// Service: arm (`true`) or disarm (`false`).
 pub const ARM: &str = "/umr/arm";

@@ -14,7 +14,8 @@ Publishes, every control step (20 Hz of simulated time):
 - ``/umr/ee_state`` (``PoseStamped``, ``frame_id`` "world": robosuite's world frame, the frame
   of the clouds) and ``/umr/gripper_state`` (finger closure, 0 open ... 1 closed);
 - ``/umr/episode_status`` (``std_msgs/msg/String``, JSON: seed, step, reward, success now,
-  succeeded at any step so far, done);
+  succeeded at any step so far, done, the objects' start positions, the task's instruction,
+  and the ``start_id`` and ``error`` of the last ``/umr/episode_start``);
 - with ``--cameras``, every K steps ``/umr/points`` (``PointCloud2``: x y z float32 + rgb packed
   in a float32, world frame, the shared episodes' crop and resampling).
 
@@ -29,6 +30,10 @@ Executes what the gate passes:
 - ``/umr/estop_state`` true: hold, and ignore commands until it is false again.
 - ``/umr/episode_seed`` (``std_msgs/msg/UInt32``): a new episode whose initial state that seed
   fixes.
+- ``/umr/episode_start`` (``std_msgs/msg/String``, JSON ``{"id", "seed", "object_moves":
+  [{"centroid_m", "world_from_world"}]}``): the same with objects moved as a DES variant moved
+  them (``scene``); a move that names no object leaves the plain seeded episode and reports
+  why in ``error``.
 
 The end-effector is driven by OSC_POSE's absolute-input mode in the world frame (``scene``): the
 interpolated target pose is the controller's goal, no delta conversion and no clipping to the
@@ -45,7 +50,7 @@ from urllib.parse import urlparse
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from .scene import CONTROL_FREQ_HZ, Scene, pose_matrix
+from .scene import CONTROL_FREQ_HZ, Scene, SceneError, pose_matrix
 
 FRAME_ID = "world"
 
@@ -182,14 +187,21 @@ class RobotSide:
         self.sim_time_s = 0.0
         self.half_range_m = half_range_m
         self.max_steps = max_steps
-        self.pending_seed = None
+        self.pending_start = None
+        self.start_id = None
+        self.start_error = None
         self.estopped = False
         self.errors = []
         self.episodes = 0
         self._new_episode(seed)
 
-    def _new_episode(self, seed):
-        self.scene.reset(seed, self.half_range_m)
+    def _new_episode(self, seed, object_moves=(), start_id=None):
+        self.start_id, self.start_error = start_id, None
+        try:
+            self.scene.reset(seed, self.half_range_m, object_moves)
+        except SceneError as error:
+            self.start_error = str(error)
+            self.scene.reset(seed, self.half_range_m)
         self.target = self.scene.world_from_ee()
         self.gripper_command = 0.0
         self.ee_plan = None
@@ -244,15 +256,29 @@ class RobotSide:
 
     def on_seed(self, msg):
         with self.lock:
-            self.pending_seed = int(msg["data"])
+            try:
+                self.pending_start = (int(msg["data"]), (), None)
+            except (KeyError, TypeError, ValueError) as error:
+                self.errors.append(f"/umr/episode_seed: {error!r}")
+
+    def on_start(self, msg):
+        with self.lock:
+            try:
+                start = json.loads(msg["data"])
+                moves = start.get("object_moves", [])
+                if not isinstance(moves, list):
+                    raise ValueError("object_moves is not a list")
+                self.pending_start = (int(start["seed"]), moves, start.get("id"))
+            except (KeyError, TypeError, ValueError, AttributeError) as error:
+                self.errors.append(f"/umr/episode_start: {error!r}")
 
     # --- one control step ----------------------------------------------------------------
     def step(self):
         """Advance the simulation one control period; returns the messages to publish."""
         with self.lock:
-            if self.pending_seed is not None:
-                seed, self.pending_seed = self.pending_seed, None
-                self._new_episode(seed)
+            if self.pending_start is not None:
+                start, self.pending_start = self.pending_start, None
+                self._new_episode(*start)
             now = self.sim_time_s
             if self.ee_plan is not None:
                 self.target = self.ee_plan.at(now)
@@ -285,6 +311,10 @@ class RobotSide:
             "succeeded": self.succeeded,
             "done": self.succeeded or scene.steps >= self.max_steps,
             "object_start_m": [float(v) for v in scene.start_positions[0]],
+            "objects_start_m": [[float(v) for v in p] for p in scene.start_positions],
+            "instruction": scene.instruction,
+            "start_id": self.start_id,
+            "error": self.start_error,
         }
 
 
@@ -340,6 +370,7 @@ def main(args):
     topic("/umr/teleop_target", "geometry_msgs/msg/PoseStamped").subscribe(robot.on_teleop)
     topic("/umr/estop_state", "std_msgs/msg/Bool").subscribe(robot.on_estop)
     topic("/umr/episode_seed", "std_msgs/msg/UInt32").subscribe(robot.on_seed)
+    topic("/umr/episode_start", "std_msgs/msg/String").subscribe(robot.on_start)
     cloud_rng = np.random.default_rng([args.seed, 2])
     period_s = 1.0 / CONTROL_FREQ_HZ
     deadline = time.monotonic()
@@ -361,8 +392,9 @@ def main(args):
             if args.cameras and steps % args.points_every == 0:
                 p, c, _ = scene.cloud(cloud_rng)
                 points.publish(roslibpy.Message(point_cloud2(p, c, sim_time_s)))
-            if state["done"] and last_done != state["seed"]:
-                last_done = state["seed"]
+            episode_key = (state["seed"], robot.episodes)
+            if state["done"] and last_done != episode_key:
+                last_done = episode_key
                 print(json.dumps({"episode": state, "errors": robot.errors[-5:]}), flush=True)
             if args.exit_after_episode and state["done"] and robot.idle():
                 break

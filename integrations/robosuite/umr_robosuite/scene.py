@@ -16,6 +16,11 @@
   points and cropped and resampled as the shared episodes (``cloud``), with per-point instance
   labels from the render's geom ids: 0 table and background, 1.. the task's objects in order,
   then the arm, the mount and the gripper.
+- Object moves (``reset(..., object_moves)``): after the seeded placement, a rigid motion
+  ``world_from_world`` (4 x 4) applied to the object nearest to a point, as a DES variant moves
+  an object it found at that centroid (``H'_obj H_obj^-1``, paper eq. 13). The simulator keeps
+  the object on the table: the motion's yaw about the vertical and its horizontal translation are
+  applied, its height kept.
 """
 
 import numpy as np
@@ -26,6 +31,9 @@ from . import cloud
 CONTROL_FREQ_HZ = 20
 CAMERA = "agentview"
 MIN_CUBE_SEPARATION_M = 0.08
+# A move names its object by a point within this horizontal distance of the object's centre (a
+# centroid of the visible points lies within a cube's half-diagonal of it).
+MOVE_MATCH_RADIUS_M = 0.05
 
 TASKS = {
     "lift": {
@@ -150,9 +158,10 @@ class Scene:
         return bool(self.env._check_success())
 
     # --- episodes ----------------------------------------------------------------------
-    def reset(self, seed, half_range_m=None):
+    def reset(self, seed, half_range_m=None, object_moves=()):
         """A new episode whose initial state the seed fixes (and the placement range: the
-        task's default, robosuite's own, when ``None``)."""
+        task's default, robosuite's own, when ``None``), then ``object_moves`` applied (see the
+        module docs). A move that names no object raises ``SceneError`` before anything moves."""
         if half_range_m is None:
             half_range_m = self.spec["half_range_m"]
         if half_range_m < 0 or half_range_m > 0.25:
@@ -180,6 +189,7 @@ class Scene:
             obj = getattr(self.env, name)
             sim.data.set_joint_qpos(obj.joints[0], np.array([xy[0], xy[1], z_m, w, x, y, z]))
         sim.forward()
+        self._move_objects(object_moves)
         self.start_positions = [self.object_pose(i)[:3, 3] for i in range(len(placed))]
         self.seed = seed
         self.steps = 0
@@ -192,6 +202,47 @@ class Scene:
         self.steps = 0
         self.start_positions = [self.object_pose(i)[:3, 3] for i in range(len(placed))]
         return self.obs
+
+    def _move_objects(self, object_moves):
+        sim = self.env.sim
+        names = self.spec["objects"]
+        planned = {}
+        for i, move in enumerate(object_moves):
+            try:
+                centroid = np.asarray(move["centroid_m"], dtype=float)
+                motion = np.asarray(move["world_from_world"], dtype=float)
+            except (KeyError, TypeError, ValueError) as error:
+                raise SceneError(f"object_moves[{i}]: {error!r}") from error
+            if centroid.shape != (3,) or not np.all(np.isfinite(centroid)):
+                raise SceneError(f"object_moves[{i}].centroid_m is not 3 finite numbers")
+            if motion.shape != (4, 4) or not np.all(np.isfinite(motion)):
+                raise SceneError(f"object_moves[{i}].world_from_world is not a finite 4 x 4")
+            rotation = motion[:3, :3]
+            if np.abs(rotation @ rotation.T - np.eye(3)).max() > 1e-3:
+                raise SceneError(f"object_moves[{i}].world_from_world is not a rigid motion")
+            poses = [self.object_pose(j) for j in range(len(names))]
+            gaps = [float(np.linalg.norm(p[:2, 3] - centroid[:2])) for p in poses]
+            j = int(np.argmin(gaps))
+            if gaps[j] > MOVE_MATCH_RADIUS_M:
+                where = ", ".join(
+                    f"{name} at {np.round(p[:3, 3], 3).tolist()}" for name, p in zip(names, poses)
+                )
+                raise SceneError(
+                    f"object_moves[{i}]: no object within {MOVE_MATCH_RADIUS_M} m of "
+                    f"{np.round(centroid, 3).tolist()} ({where}): another seed or task?"
+                )
+            if j in planned:
+                raise SceneError(f"object_moves[{i}] moves {names[j]} a second time")
+            yaw = np.arctan2(rotation[1, 0], rotation[0, 0])
+            moved = motion @ poses[j]
+            position = np.array([moved[0, 3], moved[1, 3], poses[j][2, 3]])
+            turned = Rotation.from_euler("z", yaw) * Rotation.from_matrix(poses[j][:3, :3])
+            planned[j] = (position, turned)
+        for j, (position, turned) in planned.items():
+            x, y, z, w = turned.as_quat()
+            obj = getattr(self.env, names[j])
+            sim.data.set_joint_qpos(obj.joints[0], np.concatenate([position, [w, x, y, z]]))
+        sim.forward()
 
     def step(self, world_from_ee_target, gripper_command):
         """One control step toward a target pose (4 x 4) with the gripper command 0 ... 1."""
