@@ -758,7 +758,7 @@ fn infer_rejects_bad_requests_and_a_trace_over_its_input_with_one_line() {
 }
 
 #[test]
-fn robot_replay_and_drive_refuse_bad_settings_and_unreachable_robots_with_one_line() {
+fn robot_replay_drive_and_validate_refuse_bad_settings_and_unreachable_robots_with_one_line() {
     assert_one_line_error(
         &umr(&["robot", "--listen", "0.0.0.0:0"]),
         "refusing to start without --token",
@@ -833,6 +833,43 @@ fn robot_replay_and_drive_refuse_bad_settings_and_unreachable_robots_with_one_li
     assert_one_line_error(
         &umr(&["robot", "--use-sim-time", "--listen", "127.0.0.1:0"]),
         "--use-sim-time needs --no-sim",
+    );
+    let out = temp_dir("validate");
+    let out = out.path().to_str().unwrap();
+    // The sample's name carries no recorder's seed.
+    assert_one_line_error(
+        &umr(&[
+            "augment",
+            sample,
+            "--out",
+            out,
+            "--validate",
+            "ws://127.0.0.1:1",
+        ]),
+        "--validate needs --source-seed",
+    );
+    // Nothing listens there: the run stops before any variant is written.
+    assert_one_line_error(
+        &umr(&[
+            "augment",
+            sample,
+            "--out",
+            out,
+            "--validate",
+            "ws://127.0.0.1:1",
+            "--source-seed",
+            "3",
+            "--timeout-s",
+            "2",
+        ]),
+        "ws://127.0.0.1:1",
+    );
+    assert!(!Path::new(out).join("des.json").exists());
+    let no_validate = umr(&["augment", sample, "--out", out, "--source-seed", "3"]);
+    assert!(!no_validate.status.success());
+    assert!(
+        String::from_utf8_lossy(&no_validate.stderr).contains("--validate"),
+        "--source-seed needs --validate"
     );
 }
 

@@ -692,3 +692,98 @@ fn a_checked_export_writes_only_what_passes_and_lists_the_rest_as_dropped() {
     assert_eq!(record["episodes"].as_array().unwrap().len(), 1);
     assert!(!again.path().join("pick_des_1.npz").exists());
 }
+
+#[test]
+fn with_the_robots_limits_set_every_variant_keeps_them_and_the_others_are_redrawn() {
+    use umr_core::robot::safety::{SafetyLimits, check_trajectory};
+    use umr_core::robot::trajectory::Trajectory;
+
+    let source = Arc::new(synthetic(4));
+    let times = source.timestamps_s().to_vec();
+    let gripper = source.gripper().to_vec();
+    let motion_of = |poses: &[Pose]| {
+        Trajectory::from_demonstration(poses, &gripper, &times, 0, None, &poses[0], gripper[0])
+            .unwrap()
+    };
+    let anywhere = |limits: SafetyLimits| SafetyLimits {
+        workspace_min_m: [f64::NEG_INFINITY; 3],
+        workspace_max_m: [f64::INFINITY; 3],
+        ..limits
+    };
+    // Limits 2 % above the source's own peaks: a variant that moves faster is redrawn.
+    let source_limits = {
+        let points = motion_of(source.world_from_ee()).points;
+        let (mut speed, mut rate, mut accel, mut angular_accel) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let mut previous: Option<(Vector3<f64>, f64, f64)> = None;
+        for w in points.windows(2) {
+            let dt = w[1].time_s - w[0].time_s;
+            let v =
+                (w[1].base_from_ee.translation.vector - w[0].base_from_ee.translation.vector) / dt;
+            let r = umr_core::geometry::se3::rotation_distance_rad(
+                &w[0].base_from_ee,
+                &w[1].base_from_ee,
+            ) / dt;
+            speed = speed.max(v.norm());
+            rate = rate.max(r);
+            if let Some((v0, r0, dt0)) = previous {
+                let mean_dt = 0.5 * (dt + dt0);
+                accel = accel.max((v - v0).norm() / mean_dt);
+                angular_accel = angular_accel.max((r - r0).abs() / mean_dt);
+            }
+            previous = Some((v, r, dt));
+        }
+        SafetyLimits {
+            max_speed_m_s: speed * 1.02,
+            max_accel_m_s2: accel * 1.02,
+            max_angular_rate_rad_s: rate.max(0.01) * 1.02,
+            max_angular_accel_rad_s2: angular_accel.max(0.1) * 1.02,
+            ..SafetyLimits::default()
+        }
+    };
+    let free = Des::new(Arc::clone(&source), DesConfig::default()).unwrap();
+    let bounded = Des::new(
+        Arc::clone(&source),
+        DesConfig {
+            motion_limits: Some(source_limits),
+            ..DesConfig::default()
+        },
+    )
+    .unwrap();
+    let (mut redrawn, mut accepted) = (0, 0);
+    for seed in 0..12 {
+        let Ok(a) = bounded.augment(seed) else {
+            continue;
+        };
+        accepted += 1;
+        let motion = motion_of(&a.edit().world_from_ee);
+        assert!(
+            check_trajectory(
+                &motion,
+                &motion.points[0].base_from_ee,
+                &anywhere(source_limits)
+            )
+            .is_ok(),
+            "seed {seed} breaks the limits"
+        );
+        redrawn += a.rejections().get("robot_limits").copied().unwrap_or(0);
+    }
+    assert!(
+        redrawn > 0,
+        "the limits never rejected a draw: the test shows nothing"
+    );
+    assert!(accepted > 0, "no draw kept the limits");
+    // Without limits the same seeds give draws that break them.
+    let breaking = (0..12)
+        .filter_map(|seed| free.augment(seed).ok())
+        .filter(|a| {
+            let motion = motion_of(&a.edit().world_from_ee);
+            check_trajectory(
+                &motion,
+                &motion.points[0].base_from_ee,
+                &anywhere(source_limits),
+            )
+            .is_err()
+        })
+        .count();
+    assert!(breaking > 0);
+}

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use umr_core::des::DesConfig;
+use umr_core::robot::safety::SafetyLimits;
 
 use super::flag_error;
 use super::values::CompressionArg;
@@ -72,7 +73,7 @@ impl TryFrom<AugmentArgs> for AugmentOptions {
     type Error = AppError;
 
     fn try_from(args: AugmentArgs) -> Result<Self, AppError> {
-        let config = DesConfig {
+        let mut config = DesConfig {
             translate_m: args.translate_m,
             yaw_rad: args.yaw_rad,
             ..DesConfig::default()
@@ -90,6 +91,8 @@ impl TryFrom<AugmentArgs> for AugmentOptions {
                         ))
                     })?,
                 };
+                // Draw only variants the gate would pass at the replay's speed.
+                config.motion_limits = Some(SafetyLimits::default().at_own_timing(args.time_scale));
                 Some(ValidateOptions {
                     url,
                     token: args.token,

@@ -4,6 +4,7 @@
 use serde::Serialize;
 
 use crate::error::ConfigError;
+use crate::robot::safety::SafetyLimits;
 
 /// Settings of scene analysis, stage finding, sampling and the checks of an edited episode.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -67,6 +68,14 @@ pub struct DesConfig {
     /// Whether sampling perturbs the obstacles (objects the demonstration never touches) too:
     /// on by default, so that the outputs vary the whole layout; off keeps them where they are.
     pub perturb_obstacles: bool,
+    /// The robot's motion limits the edited end-effector motion must keep at the source's
+    /// timing (speed, angular rate and their accelerations; not the workspace, which is in the
+    /// robot's frame): a draw that breaks one is rejected as `robot_limits` and DES draws
+    /// again. `None` (the default): no such check. `umr augment --validate` sets the robot
+    /// link's limits, stretched by its time scale, so that it does not draw variants the
+    /// gate would refuse.
+    #[serde(skip)]
+    pub motion_limits: Option<SafetyLimits>,
 }
 
 impl DesConfig {
@@ -177,6 +186,7 @@ impl Default for DesConfig {
             object_gap_m: 0.005,
             penetration_m: 0.002,
             perturb_obstacles: true,
+            motion_limits: None,
         }
     }
 }

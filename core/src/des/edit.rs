@@ -46,6 +46,8 @@ pub enum Rejection {
     BelowTable,
     /// An object would reach into another (in any frame).
     Penetration,
+    /// The end-effector would move faster than [`DesConfig::motion_limits`] allow.
+    RobotLimits,
 }
 
 impl Rejection {
@@ -58,6 +60,7 @@ impl Rejection {
             Self::StepLimit => "step_limit",
             Self::BelowTable => "below_table",
             Self::Penetration => "penetration",
+            Self::RobotLimits => "robot_limits",
         }
     }
 }

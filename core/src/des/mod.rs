@@ -50,6 +50,8 @@ use crate::episode::{Episode, EpisodeParts};
 use crate::error::{ConfigError, EpisodeErrorKind};
 use crate::geometry::Pose;
 use crate::rng::SplitMix64;
+use crate::robot::safety::{SafetyLimits, check_trajectory};
+use crate::robot::trajectory::Trajectory;
 
 /// Why DES could not run.
 #[derive(Debug, thiserror::Error)]
@@ -252,7 +254,35 @@ impl Des {
             perturbations,
             &self.config,
         )
+        .and_then(|edit| self.check_motion(&edit).map(|()| edit))
         .map_err(|r| DesError::Rejected(r.name()))
+    }
+
+    /// [`DesConfig::motion_limits`] on the edited motion at the source's timing.
+    fn check_motion(&self, edit: &Edit) -> Result<(), Rejection> {
+        let Some(limits) = self.config.motion_limits else {
+            return Ok(());
+        };
+        let Some(start) = edit.world_from_ee.first() else {
+            return Ok(());
+        };
+        let anywhere = SafetyLimits {
+            workspace_min_m: [f64::NEG_INFINITY; 3],
+            workspace_max_m: [f64::INFINITY; 3],
+            ..limits
+        };
+        let gripper = self.source.gripper();
+        let motion = Trajectory::from_demonstration(
+            &edit.world_from_ee,
+            gripper,
+            self.source.timestamps_s(),
+            0,
+            None,
+            start,
+            gripper.first().copied().unwrap_or(0.0),
+        )
+        .map_err(|_| Rejection::RobotLimits)?;
+        check_trajectory(&motion, start, &anywhere).map_err(|_| Rejection::RobotLimits)
     }
 
     /// The source's points moved as `edit` says (frame-major, T·N).
@@ -329,7 +359,7 @@ impl Des {
                 &perturbations,
                 &self.config,
             );
-            match result {
+            match result.and_then(|edit| self.check_motion(&edit).map(|()| edit)) {
                 Ok(edit) => {
                     return Ok(Augmentation {
                         points: self.apply(&edit),

@@ -73,6 +73,21 @@ impl SafetyLimits {
         start_tolerance_rad: 0.2,
     };
 
+    /// The limits a motion must keep at its own timing so that, executed `time_scale` times
+    /// slower, it keeps `self`: speeds and rates times `time_scale`, accelerations times its
+    /// square (the workspace and start tolerances unchanged).
+    #[must_use]
+    pub fn at_own_timing(&self, time_scale: f64) -> Self {
+        let s = time_scale;
+        Self {
+            max_speed_m_s: self.max_speed_m_s * s,
+            max_accel_m_s2: self.max_accel_m_s2 * s * s,
+            max_angular_rate_rad_s: self.max_angular_rate_rad_s * s,
+            max_angular_accel_rad_s2: self.max_angular_accel_rad_s2 * s * s,
+            ..*self
+        }
+    }
+
     /// Check every limit is positive, finite and within [`SafetyLimits::CEILING`].
     ///
     /// ```
@@ -426,6 +441,28 @@ mod tests {
 
     fn robot() -> Pose {
         point(0.0, 0.4, 0.0).base_from_ee
+    }
+
+    #[test]
+    fn a_motion_kept_within_the_limits_at_its_own_timing_keeps_them_when_stretched() {
+        let limits = SafetyLimits::default();
+        // 0.4 m/s and 0.8 rad/s at its own timing: over the default limits.
+        let fast = Trajectory {
+            points: (0..6)
+                .map(|k| {
+                    let t = f64::from(k) * 0.05;
+                    point(t, 0.4 + 0.4 * t, 0.8 * t)
+                })
+                .collect(),
+        };
+        assert!(check_trajectory(&fast, &robot(), &limits).is_err());
+        assert!(check_trajectory(&fast, &robot(), &limits.at_own_timing(2.0)).is_ok());
+        let mut slowed = fast.clone();
+        for p in &mut slowed.points {
+            p.time_s *= 2.0;
+        }
+        assert!(check_trajectory(&slowed, &robot(), &limits).is_ok());
+        assert!(check_trajectory(&fast, &robot(), &limits.at_own_timing(1.5)).is_err());
     }
 
     #[test]
