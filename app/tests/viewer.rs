@@ -15,6 +15,8 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
 use umr_app::render::offscreen::ViewFrame;
 use umr_app::viewer::{ViewerApp, ViewerState};
+use umr_core::geometry::se3;
+use umr_core::policy::flow_matching::EULER_STEPS;
 
 fn harness() -> Harness<'static, ViewerApp> {
     harness_of(&umr_app::sample::sample_path().unwrap(), 800.0)
@@ -584,6 +586,62 @@ fn des_panel_lists_each_object_with_its_role() {
     harness.get_by_label_contains("place[");
 }
 
+/// Predict while playing (the Policy panel's checkpoint loaded, the sample open).
+fn predict_while_playing_spreads_each_prediction_over_frames(
+    harness: &mut Harness<'static, ViewerApp>,
+) {
+    // Predict while playing: a prediction at each new frame, spread over frames (the encoders
+    // in the first, then one Euler step per frame); frames that passed meanwhile are counted
+    // as skipped, and the next prediction starts at the frame then shown.
+    harness.get_by_label("Predict while playing").click();
+    harness.run();
+    let state = harness.state_mut().state_mut();
+    state.set_frame(100);
+    state.set_playing(true);
+    let (panel, state) = harness.state_mut().policy_panel_mut();
+    let mut ticks = 0;
+    panel.tick(state);
+    ticks += 1;
+    while panel.status().pending {
+        state.set_frame(state.frame() + 1);
+        panel.tick(state);
+        ticks += 1;
+    }
+    assert_eq!(
+        ticks,
+        1 + EULER_STEPS,
+        "the encoders, then one step per frame"
+    );
+    let status = panel.status();
+    assert_eq!((status.frame, status.played), (Some(100), (1, 0)));
+    // The shown chunk is the one Predict computes at once at that frame.
+    let spread = harness.state().state().policy_overlay().cloned().unwrap();
+    let state = harness.state_mut().state_mut();
+    state.set_playing(false);
+    state.set_frame(100);
+    let (panel, state) = harness.state_mut().policy_panel_mut();
+    panel.clear(state);
+    panel.run_to_end(state);
+    let at_once = harness.state().state().policy_overlay().cloned().unwrap();
+    assert_eq!(spread.ego_in_world.len(), at_once.ego_in_world.len());
+    for (a, b) in spread.ego_in_world.iter().zip(&at_once.ego_in_world) {
+        assert!(se3::translation_distance_m(a, b) < 1e-9);
+    }
+    // Playing on from frame 110: frames 101 .. 109 went by while the first prediction ran.
+    let state = harness.state_mut().state_mut();
+    state.set_frame(110);
+    state.set_playing(true);
+    let (panel, state) = harness.state_mut().policy_panel_mut();
+    panel.tick(state);
+    while panel.status().pending {
+        panel.tick(state);
+    }
+    let status = harness.state().policy_status();
+    assert_eq!(status.frame, Some(110));
+    assert_eq!(status.played, (2, 9));
+    assert!(status.longest_frame_ms.is_some());
+}
+
 #[test]
 fn policy_panel_loads_the_bundled_checkpoint_when_opened_steps_the_flow_and_draws_both_streams() {
     let mut harness = harness();
@@ -657,22 +715,7 @@ fn policy_panel_loads_the_bundled_checkpoint_when_opened_steps_the_flow_and_draw
         plain.lines.len() + 2 * (2 * 32 + 2 * 3)
     );
 
-    // Predict while playing: a prediction at each new frame; frames that passed meanwhile
-    // are counted as skipped.
-    harness.get_by_label("Predict while playing").click();
-    harness.run();
-    let state = harness.state_mut().state_mut();
-    state.set_frame(100);
-    state.set_playing(true);
-    let (panel, state) = harness.state_mut().policy_panel_mut();
-    panel.tick(state);
-    state.set_frame(103);
-    panel.tick(state);
-    state.set_frame(104);
-    panel.tick(state);
-    let status = harness.state().policy_status();
-    assert_eq!(status.frame, Some(104));
-    assert_eq!(status.played, (3, 2));
+    predict_while_playing_spreads_each_prediction_over_frames(&mut harness);
     // Another episode takes the prediction off the view.
     harness.state_mut().state_mut().set_playing(false);
     let sample = umr_app::sample::sample_path().unwrap();

@@ -532,6 +532,32 @@ fn browser_viewer_loads_the_sample_steps_frames_and_survives_bad_files() {
          the page, {native_ms:.0} ms natively on one thread (median of five)"
     );
 
+    // Predicting while playing spreads each prediction over frames (the encoders, then one
+    // Euler step per frame): predictions are made, and frames go by meanwhile.
+    driver
+        .execute("window.umr.handle.play_with_policy(true);", &[])
+        .expect("play with the policy");
+    let played = wait_for(
+        &driver,
+        "two predictions while playing",
+        Duration::from_mins(1),
+        |s| s["policy_played"][0].as_u64().unwrap_or(0) >= 2,
+    );
+    driver
+        .execute("window.umr.handle.play_with_policy(false);", &[])
+        .expect("stop playing");
+    assert!(played["error"].is_null(), "{played}");
+    assert!(played["frame"].as_u64() > Some(frame), "{played}");
+    println!(
+        "browser: predicting while playing, the longest frame spent {:.0} ms predicting \
+         ({} predictions, {} frames skipped)",
+        played["policy_longest_frame_ms"]
+            .as_f64()
+            .unwrap_or(f64::NAN),
+        played["policy_played"][0],
+        played["policy_played"][1]
+    );
+
     // The Robot panel: the page connects to a local `umr robot` (its simulated robot), previews
     // the demonstration from the current frame re-anchored at the robot, asks for Confirm, and
     // only then executes.

@@ -30,6 +30,7 @@ struct Shared {
     cancel_requested: bool,
     policy_load_requested: bool,
     policy_predict_requested: Option<u64>,
+    play_with_policy_requested: Option<bool>,
     robot_requests: Vec<RobotRequest>,
 }
 
@@ -143,6 +144,13 @@ impl WebHandle {
         self.request(|shared| shared.policy_predict_requested = Some(u64::from(seed)));
     }
 
+    /// Play the episode with "Predict while playing" on (`true`), or stop both (`false`);
+    /// `state_json` reports the predictions made and frames skipped (`policy_played`) and the
+    /// longest time one frame spent predicting (`policy_longest_frame_ms`).
+    pub fn play_with_policy(&self, on: bool) {
+        self.request(move |shared| shared.play_with_policy_requested = Some(on));
+    }
+
     /// Connect the Robot panel to a robot link at `url` (its Connect button).
     pub fn robot_connect(&self, url: &str) {
         let url = url.to_owned();
@@ -237,6 +245,16 @@ impl eframe::App for WebApp {
             (shared.inbox.drain(), segment, cancel, load, predict)
         };
         let robot_requests = std::mem::take(&mut self.shared.borrow_mut().robot_requests);
+        let play_with_policy = if self.viewer.policy_status().loaded {
+            self.shared.borrow_mut().play_with_policy_requested.take()
+        } else {
+            None
+        };
+        if let Some(on) = play_with_policy {
+            let (panel, state) = self.viewer.policy_panel_mut();
+            panel.set_predict_while_playing(on);
+            state.set_playing(on);
+        }
         for request in robot_requests {
             let (panel, state, chunk) = self.viewer.robot_panel_mut();
             let now = web_time::Instant::now();

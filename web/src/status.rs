@@ -48,6 +48,10 @@ pub struct PageStatus {
     pub policy_latency_ms: Option<f64>,
     /// Its World–Ego consistency (mm).
     pub policy_consistency_mm: Option<f64>,
+    /// While predicting while playing: predictions made, frames skipped.
+    pub policy_played: [usize; 2],
+    /// The longest time one frame spent predicting while playing (ms).
+    pub policy_longest_frame_ms: Option<f64>,
     /// The Robot panel: the link, the robot's flags and pose, the preview and its verdict, the
     /// Confirm question, the progress of an execution and the motions completed.
     pub robot: RobotStatus,
@@ -80,6 +84,8 @@ impl PageStatus {
         self.policy_step = policy.step;
         self.policy_latency_ms = policy.latency_ms;
         self.policy_consistency_mm = policy.consistency_m.map(|m| m * 1e3);
+        self.policy_played = [policy.played.0, policy.played.1];
+        self.policy_longest_frame_ms = policy.longest_frame_ms;
         self.robot = app.robot_status();
         let drawn = app.last_render().filter(|r| {
             r.episode_revision == state.episode_revision() && state.episode().is_some()

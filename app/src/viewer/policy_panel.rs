@@ -8,8 +8,11 @@
 //! colouring. "Predict while playing" predicts at each new frame during playback and skips the
 //! frames that went by while it computed.
 //!
-//! Inference runs on the UI thread: about 40 ms natively (BENCHMARKS.md), a few times that in
-//! the page.
+//! Inference runs on the UI thread (the page has no other): about 40 ms natively
+//! (BENCHMARKS.md), a few times that in the page. While playing, a prediction is spread over
+//! frames so that none waits for a whole one: `PriorSeg` and the encoders in the frame it
+//! starts, then one Euler step per frame; the finished chunk is shown at once, and the next
+//! prediction starts at the frame then shown. Predict, Step and Run to end compute at once.
 
 use egui_plot::{Legend, Line, Plot, PlotPoints};
 use umr_core::policy::batch::{Observation, pose_of};
@@ -17,6 +20,10 @@ use umr_core::policy::chunk_targets::chunk_targets;
 use umr_core::policy::evaluation::mean_translation_error_m;
 use umr_core::policy::flow_matching::EULER_STEPS;
 use umr_core::policy::infer::{ChunkDistance, FlowState, Inference, Prediction};
+
+use std::rc::Rc;
+
+use umr_core::policy::model::Policy;
 
 use super::policy_source::{BundledLoad, LoadedPolicy};
 use super::state::ViewerState;
@@ -38,6 +45,19 @@ struct Shown {
     demo_error_m: Option<f64>,
 }
 
+/// A prediction being computed across frames while playing (see the module docs).
+struct Pending {
+    frame: usize,
+    seed: u64,
+    episode_revision: u64,
+    inference: Inference<Rc<Policy>>,
+    states: Vec<FlowState>,
+    cloud_indices: Vec<usize>,
+    world_from_ee: umr_core::geometry::se3::Pose,
+    /// Time spent computing it, summed over its frames.
+    compute_s: f64,
+}
+
 /// What the page and the tests read of the panel.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PolicyStatus {
@@ -55,6 +75,10 @@ pub struct PolicyStatus {
     pub demo_error_m: Option<f64>,
     /// Predictions made while playing, and frames skipped meanwhile.
     pub played: (usize, usize),
+    /// Whether a prediction is being computed across frames.
+    pub pending: bool,
+    /// The longest time one frame spent predicting while playing (ms).
+    pub longest_frame_ms: Option<f64>,
 }
 
 /// The Policy panel.
@@ -71,6 +95,10 @@ pub struct PolicyPanel {
     played: (usize, usize),
     /// The frame of the last prediction made while playing.
     last_played: Option<usize>,
+    /// The prediction being computed while playing.
+    pending: Option<Pending>,
+    /// The longest time one frame spent predicting while playing (s).
+    longest_frame_s: Option<f64>,
 }
 
 impl PolicyPanel {
@@ -102,6 +130,8 @@ impl PolicyPanel {
                 .map(|s| s.prediction.consistency.translation_m),
             demo_error_m: self.shown.as_ref().and_then(|s| s.demo_error_m),
             played: self.played,
+            pending: self.pending.is_some(),
+            longest_frame_ms: self.longest_frame_s.map(|s| s * 1e3),
         }
     }
 
@@ -144,6 +174,8 @@ impl PolicyPanel {
         self.predict_while_playing = on;
         self.played = (0, 0);
         self.last_played = None;
+        self.pending = None;
+        self.longest_frame_s = None;
     }
 
     /// Draw `PriorSeg`'s foreground over the cloud, or not.
@@ -171,8 +203,13 @@ impl PolicyPanel {
         let observation = Observation::from_episode(episode, frame, config, self.seed);
         let cloud_indices = observation.cloud_indices.clone();
         let world_from_ee = observation.world_from_ee;
-        let result = Inference::new(&model.policy, model.meta.stats(), observation, self.seed)
-            .and_then(Inference::finish_with_history);
+        let result = Inference::new(
+            Rc::clone(&model.policy),
+            model.meta.stats(),
+            observation,
+            self.seed,
+        )
+        .and_then(Inference::finish_with_history);
         let latency_ms = started.elapsed().as_secs_f64() * 1e3;
         match result {
             Ok((states, prediction)) => {
@@ -276,20 +313,116 @@ impl PolicyPanel {
             self.clear(state);
         }
         if !(self.predict_while_playing && state.playing() && self.model.is_some()) {
+            self.pending = None;
             return;
         }
+        let started = web_time::Instant::now();
+        if self.pending.is_some() {
+            self.advance_pending(state);
+        } else {
+            let frame = state.frame();
+            if self.last_played == Some(frame) {
+                return;
+            }
+            if let Some(last) = self.last_played
+                && frame > last + 1
+            {
+                self.played.1 += frame - last - 1;
+            }
+            self.last_played = Some(frame);
+            self.start_pending(state);
+        }
+        let spent_s = started.elapsed().as_secs_f64();
+        self.longest_frame_s = Some(self.longest_frame_s.map_or(spent_s, |l| l.max(spent_s)));
+    }
+
+    /// Start a prediction at the current frame: `PriorSeg`, the encoders, the prior.
+    fn start_pending(&mut self, state: &mut ViewerState) {
+        let (Some(model), Some(episode)) = (&self.model, state.episode()) else {
+            return;
+        };
+        let started = web_time::Instant::now();
         let frame = state.frame();
-        if self.last_played == Some(frame) {
+        let observation =
+            Observation::from_episode(episode, frame, model.policy.config(), self.seed);
+        let cloud_indices = observation.cloud_indices.clone();
+        let world_from_ee = observation.world_from_ee;
+        match Inference::new(
+            Rc::clone(&model.policy),
+            model.meta.stats(),
+            observation,
+            self.seed,
+        ) {
+            Ok(inference) => {
+                let states = vec![inference.state()];
+                self.pending = Some(Pending {
+                    frame,
+                    seed: self.seed,
+                    episode_revision: state.episode_revision(),
+                    inference,
+                    states,
+                    cloud_indices,
+                    world_from_ee,
+                    compute_s: started.elapsed().as_secs_f64(),
+                });
+            }
+            Err(error) => state.set_error(format!("policy at frame {frame}: {error}")),
+        }
+    }
+
+    /// One Euler step of the prediction in progress; the last one shows it.
+    fn advance_pending(&mut self, state: &mut ViewerState) {
+        let Some(pending) = &mut self.pending else {
+            return;
+        };
+        let started = web_time::Instant::now();
+        let frame = pending.frame;
+        match pending.inference.step() {
+            Ok(true) => pending.states.push(pending.inference.state()),
+            Ok(false) => {}
+            Err(error) => {
+                self.pending = None;
+                state.set_error(format!("policy at frame {frame}: {error}"));
+                return;
+            }
+        }
+        pending.compute_s += started.elapsed().as_secs_f64();
+        if pending.inference.steps_taken() < EULER_STEPS {
             return;
         }
-        if let Some(last) = self.last_played
-            && frame > last + 1
-        {
-            self.played.1 += frame - last - 1;
+        let Some(pending) = self.pending.take() else {
+            return;
+        };
+        if pending.episode_revision != state.episode_revision() {
+            return;
         }
-        self.predict(state, EULER_STEPS);
-        self.played.0 += 1;
-        self.last_played = Some(frame);
+        match pending.inference.finish() {
+            Ok(prediction) => {
+                let horizon = prediction.ego.len();
+                let demo_error_m = state.episode().and_then(|episode| {
+                    chunk_targets(episode.world_from_ee(), episode.gripper(), frame, horizon)
+                        .ok()
+                        .and_then(|targets| {
+                            mean_translation_error_m(&prediction.ego, &targets.ego, &targets.mask)
+                        })
+                });
+                self.shown = Some(Shown {
+                    frame,
+                    seed: pending.seed,
+                    episode_revision: pending.episode_revision,
+                    states: pending.states,
+                    prediction,
+                    cloud_indices: pending.cloud_indices,
+                    world_from_ee: pending.world_from_ee,
+                    latency_ms: pending.compute_s * 1e3,
+                    step: EULER_STEPS,
+                    demo_error_m,
+                });
+                self.played.0 += 1;
+            }
+            Err(error) => state.set_error(format!("policy at frame {frame}: {error}")),
+        }
+        self.publish(state);
     }
 
     /// Draw the panel.
@@ -363,8 +496,11 @@ impl PolicyPanel {
         }
         if self.predict_while_playing {
             ui.label(format!(
-                "{} predicted, {} frames skipped",
-                self.played.0, self.played.1
+                "{} predicted, {} frames skipped; longest frame {}",
+                self.played.0,
+                self.played.1,
+                self.longest_frame_s
+                    .map_or("-".to_owned(), |s| format!("{:.0} ms", s * 1e3))
             ));
         }
         let mut prior_seg = self.show_prior_seg;

@@ -3,13 +3,15 @@
 //! the binary; the browser fetches it from the site's `policy/` folder the first time the panel
 //! is opened, so the page's first frame never waits for it.
 
+use std::rc::Rc;
+
 use umr_core::policy::checkpoint::{CONFIG_FILE, CheckpointMeta, WEIGHTS_FILE, load_bytes};
 use umr_core::policy::model::Policy;
 
 /// A checkpoint ready to predict with.
 pub struct LoadedPolicy {
-    /// The network.
-    pub policy: Policy,
+    /// The network (shared with a prediction in progress).
+    pub policy: Rc<Policy>,
     /// Its configuration, statistics and training record.
     pub meta: CheckpointMeta,
     /// Its parameter count.
@@ -28,7 +30,7 @@ pub fn from_bytes(name: &str, config: &[u8], weights: &[u8]) -> Result<LoadedPol
     let (policy, params, meta) =
         load_bytes(config, weights, (&config_name, &weights_name)).map_err(|e| e.to_string())?;
     Ok(LoadedPolicy {
-        policy,
+        policy: Rc::new(policy),
         meta,
         parameters: params.count(),
         name: name.to_string(),
@@ -53,7 +55,7 @@ pub fn from_dir(dir: &std::path::Path) -> Result<LoadedPolicy, String> {
     let (policy, params, meta) =
         umr_core::policy::checkpoint::load(dir).map_err(|e| e.to_string())?;
     Ok(LoadedPolicy {
-        policy,
+        policy: Rc::new(policy),
         meta,
         parameters: params.count(),
         name: dir.display().to_string(),
@@ -65,7 +67,7 @@ pub fn from_dir(dir: &std::path::Path) -> Result<LoadedPolicy, String> {
 pub struct BundledLoad {
     started: bool,
     #[cfg(target_arch = "wasm32")]
-    result: std::rc::Rc<std::cell::RefCell<Option<Result<LoadedPolicy, String>>>>,
+    result: Rc<std::cell::RefCell<Option<Result<LoadedPolicy, String>>>>,
     #[cfg(not(target_arch = "wasm32"))]
     result: Option<Result<LoadedPolicy, String>>,
 }
@@ -94,7 +96,7 @@ impl BundledLoad {
             return;
         }
         self.started = true;
-        let slot = std::rc::Rc::clone(&self.result);
+        let slot = Rc::clone(&self.result);
         let ctx = ctx.clone();
         wasm_bindgen_futures::spawn_local(async move {
             let loaded = async {

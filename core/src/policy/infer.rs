@@ -6,6 +6,8 @@
 //! Only the Ego chunk is executed; the World–Ego consistency of the result is the largest
 //! distance over k between `Φ_C(ego_k)` and `world_k`.
 
+use std::ops::Deref;
+
 use candle_core::{Device, Result};
 use candle_nn::ops::sigmoid;
 
@@ -68,8 +70,8 @@ pub struct FlowState {
 }
 
 /// One prediction in progress.
-pub struct Inference<'a> {
-    policy: &'a Policy,
+pub struct Inference<P: Deref<Target = Policy>> {
+    policy: P,
     stats: [Normalization; 2],
     observation: Observation,
     encoded: Encoded,
@@ -83,13 +85,13 @@ pub struct Inference<'a> {
     device: Device,
 }
 
-impl<'a> Inference<'a> {
+impl<P: Deref<Target = Policy>> Inference<P> {
     /// Start predicting for `observation`: `PriorSeg`, the encoders, and the prior from `seed`.
     ///
     /// # Errors
     /// candle's.
     pub fn new(
-        policy: &'a Policy,
+        policy: P,
         stats: [Normalization; 2],
         observation: Observation,
         seed: u64,

@@ -10,8 +10,11 @@
 //! else (relative coordinates, Ego coordinates, the bag of words, the bridge features of
 //! eq. 11, every layer) the reader recomputes.
 
+use std::ops::Deref;
+
 use super::coupling::Action10;
 use super::infer::Inference;
+use super::model::Policy;
 use crate::episode::npy::{ArrayData, NpyArray};
 
 fn f32s(shape: &[usize], values: Vec<f32>) -> NpyArray {
@@ -61,7 +64,9 @@ fn padded_centres(centres: &[usize], count: usize) -> Vec<i64> {
 /// # Errors
 /// candle's.
 #[allow(clippy::cast_possible_wrap)] // point counts are far below 2^63
-pub fn forward_trace(inference: &Inference<'_>) -> candle_core::Result<Vec<(String, NpyArray)>> {
+pub fn forward_trace<P: Deref<Target = Policy>>(
+    inference: &Inference<P>,
+) -> candle_core::Result<Vec<(String, NpyArray)>> {
     let observation = inference.observation();
     let config = inference.config();
     let groups = inference.token_groups();
