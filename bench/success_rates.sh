@@ -11,7 +11,8 @@
 # Environment (defaults: the full evaluation, hours on two cores):
 #   DEMOS="3 10"  DES=10  STEPS=6000  BATCH=8  EPISODES=50  HALF_RANGE_M=0.1  MAX_CHUNKS=12
 #   UMR_BIN (target/release/umr, built if missing), PORT (9399),
-#   OUT (target/bench/success_rates/TASK).
+#   OUT (target/bench/success_rates/TASK), RETRAIN=0 (keep models already trained in OUT).
+# The policies are trained first, with no simulator running, then driven one after another.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 task="${1:-lift}"
@@ -42,22 +43,32 @@ while [ "$(find "$out/demos" -name "${task}_s*.npz" ! -name '*.truth.npz' | wc -
 done
 mapfile -t files < <(find "$out/demos" -name "${task}_s*.npz" ! -name '*.truth.npz' | sort -V)
 
+# Train every policy first, with no simulator running beside it.
+declare -A train_s
+for n in $demos_list; do
+    for d in 0 "$des"; do
+        model="$out/models/n${n}_des${d}"
+        if [ -e "$model/model.safetensors" ] && [ "${RETRAIN:-1}" = 0 ]; then continue; fi
+        train_started=$(date +%s)
+        "$bin" train "${files[@]:0:$n}" --out "$model" --steps "$steps" --batch "$batch" \
+            --des "$d" --seed 0 --force >&2
+        train_s[$n,$d]=$(( $(date +%s) - train_started ))
+    done
+done
+
 "$bin" robot --no-sim --use-sim-time --listen "127.0.0.1:$port" 2>/dev/null &
 server=$!
 "$python" -m umr_robosuite robot --url "ws://127.0.0.1:$port" --task "$task" --cameras \
     --half-range-m "$half_range_m" --max-steps 100000 >/dev/null 2>&1 &
 robot=$!
 trap 'kill $robot $server 2>/dev/null || true' EXIT
+sleep 10
 
 table="$out/table.md"
 rows=""
 for n in $demos_list; do
     for d in 0 "$des"; do
         model="$out/models/n${n}_des${d}"
-        train_started=$(date +%s)
-        "$bin" train "${files[@]:0:$n}" --out "$model" --steps "$steps" --batch "$batch" \
-            --des "$d" --seed 0 --force >&2
-        train_s=$(( $(date +%s) - train_started ))
         report="$("$bin" drive "$model" --robot "ws://127.0.0.1:$port" --episodes "$episodes" \
             --seed 5000 --max-chunks "$max_chunks" --auto-confirm --timeout-s 120 --json "$@")"
         echo "$report" > "$model/drive.json"
@@ -72,7 +83,7 @@ refused = sum(1 for e in eps if e.get("refused"))
 fmt = lambda v: "-" if v is None else f"{v:.1f}"
 print(f"| {n} | {d} | {ok}/{len(eps)} | {100 * ok / max(len(eps), 1):.0f} % | {refused} | "
       f"{fmt(lat[\"p50\"])} / {fmt(lat[\"p99\"])} | {train_s} |")
-' "$report" "$n" "$d" "$train_s")"
+' "$report" "$n" "$d" "${train_s[$n,$d]:--}")"
         echo "$row" >&2
         rows+="$row"$'\n'
     done
