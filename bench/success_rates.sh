@@ -78,11 +78,11 @@ r = json.loads(sys.argv[1])
 n, d, train_s = sys.argv[2:5]
 eps = r["episodes"]
 ok = r["succeeded"]
-lat = r["latency_ms"]
+p50, p99 = r["latency_ms"]["p50"], r["latency_ms"]["p99"]
 refused = sum(1 for e in eps if e.get("refused"))
 fmt = lambda v: "-" if v is None else f"{v:.1f}"
 print(f"| {n} | {d} | {ok}/{len(eps)} | {100 * ok / max(len(eps), 1):.0f} % | {refused} | "
-      f"{fmt(lat[\"p50\"])} / {fmt(lat[\"p99\"])} | {train_s} |")
+      f"{fmt(p50)} / {fmt(p99)} | {train_s} |")
 ' "$report" "$n" "$d" "${train_s[$n,$d]:--}")"
         echo "$row" >&2
         rows+="$row"$'\n'
