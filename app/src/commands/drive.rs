@@ -21,7 +21,7 @@ use umr_core::policy::checkpoint::load;
 use umr_core::policy::model::Policy;
 use web_time::Instant;
 
-use super::link_motion::{arm, disarm, follow, link_error, refusal, wait};
+use super::link_motion::{arm, disarm, follow, link_error, refusal, wait, wait_for_pose};
 use crate::AppError;
 use crate::robot_link::RobotLink;
 use crate::robot_link::policy_chunk::{ChunkRequest, next_chunk};
@@ -86,22 +86,14 @@ pub const DEFAULT_INSTRUCTION: &str = "pick up the cube and place it on the tabl
 fn instruction_of(link: &RobotLink, options: &DriveOptions) -> String {
     options.instruction.clone().unwrap_or_else(|| {
         link.robot()
-            .episode
-            .as_ref()
-            .and_then(|e| e.get("instruction"))
-            .and_then(Value::as_str)
+            .episode_instruction()
             .unwrap_or(DEFAULT_INSTRUCTION)
             .to_owned()
     })
 }
 
 fn episode_succeeded(link: &RobotLink) -> bool {
-    link.robot()
-        .episode
-        .as_ref()
-        .and_then(|e| e.get("succeeded"))
-        .and_then(Value::as_bool)
-        .unwrap_or(false)
+    link.robot().episode_succeeded().unwrap_or(false)
 }
 
 /// Ask at the terminal whether to execute.
@@ -127,12 +119,7 @@ pub fn run(options: &DriveOptions, stop: &AtomicBool) -> Result<String, AppError
     }
     let mut link = RobotLink::connect(&options.url, options.token.clone())?;
     link.watch_scene();
-    wait(
-        &mut link,
-        options.timeout,
-        "the robot's pose",
-        |l, events| refusal(events).map_or(Ok(l.robot().base_from_ee.is_some()), Err),
-    )?;
+    wait_for_pose(&mut link, options.timeout)?;
     arm(&mut link, options.timeout)?;
     let mut latencies_ms = Vec::new();
     let mut runs = Vec::new();

@@ -48,6 +48,19 @@ pub fn wait(
     }
 }
 
+/// Wait for the robot's first pose on `/umr/ee_state`.
+///
+/// # Errors
+/// A refusal, a dropped link, no pose within `timeout`.
+pub fn wait_for_pose(link: &mut RobotLink, timeout: Duration) -> Result<(), AppError> {
+    wait(
+        link,
+        timeout,
+        "the robot's pose on /umr/ee_state",
+        |l, events| refusal(events).map_or(Ok(l.robot().base_from_ee.is_some()), Err),
+    )
+}
+
 /// Refusals from the server, as one error.
 #[must_use]
 pub fn refusal(events: &[LinkEvent]) -> Option<AppError> {

@@ -12,7 +12,7 @@ use umr_core::episode::npz::read_npz_file;
 use umr_core::geometry::se3;
 use umr_core::robot::trajectory::Trajectory;
 
-use super::link_motion::{arm, disarm, follow, link_error, rebase_on_current_pose, refusal, wait};
+use super::link_motion::{arm, disarm, follow, link_error, rebase_on_current_pose, wait_for_pose};
 use crate::AppError;
 use crate::robot_link::RobotLink;
 
@@ -46,17 +46,7 @@ pub struct ReplayOptions {
 pub fn run(options: &ReplayOptions, stop: &AtomicBool) -> Result<String, AppError> {
     let episode = read_npz_file(&options.file)?;
     let mut link = RobotLink::connect(&options.url, options.token.clone())?;
-    wait(
-        &mut link,
-        options.timeout,
-        "the robot's pose on /umr/ee_state",
-        |l, events| {
-            if let Some(e) = refusal(events) {
-                return Err(e);
-            }
-            Ok(l.robot().base_from_ee.is_some())
-        },
-    )?;
+    wait_for_pose(&mut link, options.timeout)?;
     let robot_pose = link
         .robot()
         .base_from_ee

@@ -21,7 +21,7 @@ use umr_core::robot::episode_start::{EpisodeStart, ObjectMove};
 use umr_core::robot::trajectory::Trajectory;
 use web_time::Instant;
 
-use super::link_motion::{arm, disarm, follow, link_error, refusal, wait};
+use super::link_motion::{arm, disarm, follow, link_error, refusal, wait, wait_for_pose};
 use crate::AppError;
 use crate::robot_link::RobotLink;
 
@@ -88,17 +88,7 @@ impl<'a> SimCheck<'a> {
     pub fn connect(options: ValidateOptions, stop: &'a AtomicBool) -> Result<Self, AppError> {
         let mut link = RobotLink::connect(&options.url, options.token.clone())?;
         link.watch_scene();
-        wait(
-            &mut link,
-            options.timeout,
-            "the robot's pose on /umr/ee_state",
-            |l, events| {
-                if let Some(e) = refusal(events) {
-                    return Err(e);
-                }
-                Ok(l.robot().base_from_ee.is_some())
-            },
-        )?;
+        wait_for_pose(&mut link, options.timeout)?;
         arm(&mut link, options.timeout)?;
         Ok(Self {
             link,
@@ -199,13 +189,7 @@ impl<'a> SimCheck<'a> {
     }
 
     fn succeeded_now(&self) -> bool {
-        self.link
-            .robot()
-            .episode
-            .as_ref()
-            .and_then(|e| e.get("succeeded"))
-            .and_then(Value::as_bool)
-            .unwrap_or(false)
+        self.link.robot().episode_succeeded().unwrap_or(false)
     }
 
     /// Replay the unedited source; an error when it does not succeed (see the module docs).

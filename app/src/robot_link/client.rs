@@ -67,6 +67,26 @@ pub struct RobotState {
     pub episode: Option<Value>,
 }
 
+impl RobotState {
+    /// `succeeded` of the latest episode status (the task succeeded at some step of it).
+    #[must_use]
+    pub fn episode_succeeded(&self) -> Option<bool> {
+        self.episode
+            .as_ref()
+            .and_then(|e| e.get("succeeded"))
+            .and_then(Value::as_bool)
+    }
+
+    /// `instruction` of the latest episode status (the simulator's task).
+    #[must_use]
+    pub fn episode_instruction(&self) -> Option<&str> {
+        self.episode
+            .as_ref()
+            .and_then(|e| e.get("instruction"))
+            .and_then(Value::as_str)
+    }
+}
+
 /// Something that happened on the link.
 #[derive(Debug, Clone, PartialEq)]
 pub enum LinkEvent {

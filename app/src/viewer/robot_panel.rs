@@ -28,7 +28,6 @@
 //! heartbeat is sent from the UI thread every 50 ms while commanding: if the UI stalls, the
 //! server stops the robot. A dropped connection shows at once and nothing more is sent.
 
-use serde_json::Value;
 use umr_core::geometry::{Action, Pose, se3};
 use umr_core::robot::rosbridge::Level;
 use umr_core::robot::trajectory::{Trajectory, TrajectoryPoint};
@@ -326,7 +325,12 @@ impl RobotPanel {
     /// panel's Ego chunk and its frame.
     pub fn preview(&mut self, state: &ViewerState, policy: Option<(usize, Vec<Action>)>) {
         self.confirming = false;
-        match self.build(state, policy) {
+        let built = self.build(state, policy);
+        self.show_preview(built);
+    }
+
+    fn show_preview(&mut self, built: Result<Preview, String>) {
+        match built {
             Ok(preview) => {
                 self.anchor = Some(preview.world_from_base);
                 self.preview = Some(preview);
@@ -342,17 +346,8 @@ impl RobotPanel {
     /// Predict the next chunk from the robot's live view with `model` and preview it.
     pub fn preview_live(&mut self, state: &ViewerState, model: Option<&LoadedPolicy>) {
         self.confirming = false;
-        match self.build_live(state, model) {
-            Ok(preview) => {
-                self.anchor = Some(preview.world_from_base);
-                self.preview = Some(preview);
-                self.message = None;
-            }
-            Err(why) => {
-                self.preview = None;
-                self.message = Some(why);
-            }
-        }
+        let built = self.build_live(state, model);
+        self.show_preview(built);
     }
 
     fn build_live(
@@ -366,10 +361,7 @@ impl RobotPanel {
         // The simulator's task, else the open demonstration's.
         let instruction = link
             .robot()
-            .episode
-            .as_ref()
-            .and_then(|e| e.get("instruction"))
-            .and_then(Value::as_str)
+            .episode_instruction()
             .map(str::to_owned)
             .or_else(|| {
                 state
@@ -1125,9 +1117,5 @@ impl RobotPanel {
 
 /// Whether the simulator's episode succeeded, from its latest `/umr/episode_status`.
 fn episode_succeeded(link: &RobotLink) -> Option<bool> {
-    link.robot()
-        .episode
-        .as_ref()
-        .and_then(|e| e.get("succeeded"))
-        .and_then(Value::as_bool)
+    link.robot().episode_succeeded()
 }
