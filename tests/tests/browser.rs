@@ -534,6 +534,7 @@ fn browser_viewer_loads_the_sample_steps_frames_and_survives_bad_files() {
 
     // Predicting while playing spreads each prediction over frames (the encoders, then one
     // Euler step per frame): predictions are made, and frames go by meanwhile.
+    let error_before = state(&driver)["error"].clone();
     driver
         .execute("window.umr.handle.play_with_policy(true);", &[])
         .expect("play with the policy");
@@ -546,7 +547,10 @@ fn browser_viewer_loads_the_sample_steps_frames_and_survives_bad_files() {
     driver
         .execute("window.umr.handle.play_with_policy(false);", &[])
         .expect("stop playing");
-    assert!(played["error"].is_null(), "{played}");
+    assert_eq!(
+        played["error"], error_before,
+        "no new error while playing: {played}"
+    );
     assert!(played["frame"].as_u64() > Some(frame), "{played}");
     println!(
         "browser: predicting while playing, the longest frame spent {:.0} ms predicting \
