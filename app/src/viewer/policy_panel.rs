@@ -213,16 +213,7 @@ impl PolicyPanel {
         let latency_ms = started.elapsed().as_secs_f64() * 1e3;
         match result {
             Ok((states, prediction)) => {
-                let demo_error_m = chunk_targets(
-                    episode.world_from_ee(),
-                    episode.gripper(),
-                    frame,
-                    config.horizon,
-                )
-                .ok()
-                .and_then(|targets| {
-                    mean_translation_error_m(&prediction.ego, &targets.ego, &targets.mask)
-                });
+                let demo_error_m = demo_error_m(episode, frame, &prediction);
                 self.shown = Some(Shown {
                     frame,
                     seed: self.seed,
@@ -398,14 +389,9 @@ impl PolicyPanel {
         }
         match pending.inference.finish() {
             Ok(prediction) => {
-                let horizon = prediction.ego.len();
-                let demo_error_m = state.episode().and_then(|episode| {
-                    chunk_targets(episode.world_from_ee(), episode.gripper(), frame, horizon)
-                        .ok()
-                        .and_then(|targets| {
-                            mean_translation_error_m(&prediction.ego, &targets.ego, &targets.mask)
-                        })
-                });
+                let demo_error_m = state
+                    .episode()
+                    .and_then(|episode| demo_error_m(episode, frame, &prediction));
                 self.shown = Some(Shown {
                     frame,
                     seed: pending.seed,
@@ -516,6 +502,23 @@ impl PolicyPanel {
         };
         readout(shown, ui);
     }
+}
+
+/// Mean translation error (m) of a finished Ego chunk at `frame` against the demonstration's
+/// own chunk there.
+fn demo_error_m(
+    episode: &umr_core::episode::Episode,
+    frame: usize,
+    prediction: &Prediction,
+) -> Option<f64> {
+    chunk_targets(
+        episode.world_from_ee(),
+        episode.gripper(),
+        frame,
+        prediction.ego.len(),
+    )
+    .ok()
+    .and_then(|targets| mean_translation_error_m(&prediction.ego, &targets.ego, &targets.mask))
 }
 
 /// What the shown prediction says: its step and τ, latency, residuals, the plot.
