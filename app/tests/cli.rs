@@ -223,6 +223,26 @@ fn convert_round_trips_and_protects_its_input() {
     assert_eq!(labels.array.shape, vec![222, 100]);
 }
 
+#[test]
+fn convert_hand_flags_are_checked() {
+    let tmp = temp_dir("convert_hand");
+    let sample = sample();
+    let out = tmp.path().join("out.npz");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["convert", sample.to_str().unwrap(), out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        umr(&args)
+    };
+    let unknown = run(&["--hand-order", "mediapipe"]);
+    assert!(!unknown.status.success());
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("openpose"));
+    assert_one_line_error(&run(&["--hand-open-width-m", "0"]), "--hand-open-width-m");
+    assert_one_line_error(&run(&["--hand-hysteresis", "0.7"]), "--hand-hysteresis");
+    // The sample is a robot episode: a joint order is refused, not ignored.
+    assert_one_line_error(&run(&["--hand-order", "mano"]), "own end-effector poses");
+    assert!(!out.exists());
+}
+
 fn decode_png(path: &Path) -> (u32, u32, Vec<u8>) {
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
     let mut reader = decoder.read_info().unwrap();

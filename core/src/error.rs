@@ -188,6 +188,16 @@ pub enum EpisodeErrorKind {
         /// The value.
         value: f64,
     },
+    /// A hand demonstration's keypoints that give no virtual gripper.
+    #[error("key `hand_keypoints` ({order} order), frame {frame}: {message}")]
+    HandFrame {
+        /// Frame index.
+        frame: usize,
+        /// The joint order they were read in.
+        order: &'static str,
+        /// What is wrong.
+        message: String,
+    },
     /// An end-effector pose that is not a rigid transform.
     #[error("key `ee_pose`, frame {frame}: {message}")]
     BadPose {

@@ -7,6 +7,7 @@
 // Test support: a failed helper is a failed test, so panicking with a message is the intent.
 #![allow(clippy::missing_panics_doc, clippy::expect_used)]
 
+pub mod hands;
 pub mod rosbridge_client;
 pub mod scenes;
 pub mod static_server;

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use umr_core::episode::hand::{HandOptions, HandOrder, VirtualGripperConfig};
 
 use super::values::CompressionArg;
 use crate::AppError;
@@ -31,6 +32,22 @@ pub struct ConvertArgs {
     /// `<output stem>.truth.npz`, its per-point arrays reduced with the same point subset.
     #[arg(long)]
     pub truth: Option<PathBuf>,
+    /// Hand demonstrations (`hand_keypoints` instead of `ee_pose`): the keypoints' joint
+    /// order, `openpose` (as `WiLoR` and `HaMeR` write it) or `mano`; default: the file's
+    /// `hand_order`, else `openpose`.
+    #[arg(long)]
+    pub hand_order: Option<HandOrder>,
+    /// Hand demonstrations: the hand's instance id in `labels`, whose points are dropped;
+    /// default: the file's `hand_label`, else none.
+    #[arg(long)]
+    pub hand_label: Option<i64>,
+    /// Hand demonstrations: the thumb-to-index tip distance of a fully open gripper (m).
+    #[arg(long, default_value_t = VirtualGripperConfig::default().open_width_m)]
+    pub hand_open_width_m: f64,
+    /// Hand demonstrations: half-width of the gripper command's dead band against keypoint
+    /// jitter, in closure units (0 … 1).
+    #[arg(long, default_value_t = VirtualGripperConfig::default().hysteresis)]
+    pub hand_hysteresis: f64,
     /// Replace an existing output file.
     #[arg(long)]
     pub force: bool,
@@ -45,7 +62,28 @@ impl TryFrom<ConvertArgs> for ConvertOptions {
                 "--max-points must be at least 1".into(),
             ));
         }
+        if !(args.hand_open_width_m > 0.0 && args.hand_open_width_m.is_finite()) {
+            return Err(AppError::InvalidArgument(format!(
+                "--hand-open-width-m must be a positive length, not {}",
+                args.hand_open_width_m
+            )));
+        }
+        if !(0.0..0.5).contains(&args.hand_hysteresis) {
+            return Err(AppError::InvalidArgument(format!(
+                "--hand-hysteresis must be in [0, 0.5), not {}",
+                args.hand_hysteresis
+            )));
+        }
         Ok(Self {
+            hand: HandOptions {
+                order: args.hand_order,
+                hand_label: args.hand_label,
+                gripper: VirtualGripperConfig {
+                    open_width_m: args.hand_open_width_m,
+                    hysteresis: args.hand_hysteresis,
+                    ..VirtualGripperConfig::default()
+                },
+            },
             input: args.input,
             output: args.output,
             compression: args.compression.into(),

@@ -1,4 +1,5 @@
-//! `umr convert IN OUT`: read, validate and rewrite an episode (stored ↔ compressed), optionally
+//! `umr convert IN OUT`: read, validate and rewrite an episode (stored ↔ compressed; a hand
+//! demonstration gets the `ee_pose` and `gripper` of its virtual gripper), optionally
 //! keeping a seeded subset of points (and the same subset of its ground truth, written beside
 //! the output) or importing layers from another NPZ (such as ground-truth labels). Outputs are
 //! written atomically and never over an input.
@@ -6,11 +7,13 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use umr_core::episode::hand::HandOptions;
 use umr_core::episode::layer_names::LABELS;
+use umr_core::episode::npz::read_npz_file_with;
 use umr_core::episode::npz::{read_npz_arrays_file, write_npz_arrays_file};
 use umr_core::episode::subsample::random_indices;
 use umr_core::episode::truth::select_truth_points;
-use umr_core::episode::{Compression, EpisodeSummary, read_npz_file, write_npz_file};
+use umr_core::episode::{Compression, EpisodeSummary, write_npz_file};
 use umr_core::{EpisodeError, EpisodeErrorKind};
 
 use super::output_guard::check_outputs;
@@ -33,6 +36,8 @@ pub struct ConvertOptions {
     pub layers_from: Option<PathBuf>,
     /// The input's ground truth, reduced alike and written as [`truth_output`].
     pub truth: Option<PathBuf>,
+    /// How a hand demonstration becomes a gripper.
+    pub hand: HandOptions,
     /// Replace existing outputs (never an input).
     pub force: bool,
 }
@@ -52,7 +57,7 @@ pub fn convert(options: &ConvertOptions) -> Result<String, AppError> {
     let mut outputs = vec![output.clone()];
     outputs.extend(options.truth.as_ref().map(|_| truth_output(output)));
     check_outputs(&inputs, &outputs, options.force)?;
-    let mut episode = read_npz_file(input)?;
+    let mut episode = read_npz_file_with(input, &options.hand)?;
     let (t, n) = (episode.frames(), episode.points_per_frame());
     if let Some(path) = &options.layers_from {
         let arrays = read_npz_arrays_file(path)?;

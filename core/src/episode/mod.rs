@@ -1,9 +1,11 @@
 //! Episode data: the [`Episode`] model, the NPY/NPZ codec, the gripper's closed runs and
-//! events, the place window around a release, the layer names, which points World Flow carries, ground truth, summaries and
+//! events, human hand demonstrations read as a virtual gripper, the place window around a
+//! release, the layer names, which points World Flow carries, ground truth, summaries and
 //! subsampling.
 
 pub mod foreground;
 pub mod gripper;
+pub mod hand;
 pub mod layer;
 pub mod layer_names;
 pub mod model;

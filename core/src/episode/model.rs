@@ -218,28 +218,59 @@ impl Episode {
     /// A copy keeping only the points at `indices` (each `< N`) in every frame; colours and
     /// per-point layers are reduced alike.
     pub fn select_points(&self, indices: &[usize]) -> Result<Self, EpisodeErrorKind> {
+        self.gather_points(indices.len(), |_| indices)
+    }
+
+    /// A copy keeping, in frame `f`, the points `per_frame[f]` (one list per frame, all of one
+    /// length, each index `< N`); colours and per-point layers are reduced alike.
+    pub fn select_points_per_frame(
+        &self,
+        per_frame: &[Vec<usize>],
+    ) -> Result<Self, EpisodeErrorKind> {
+        let len = per_frame.first().map_or(0, Vec::len);
+        if per_frame.len() != self.frames() || per_frame.iter().any(|k| k.len() != len) {
+            return Err(EpisodeErrorKind::BadArray {
+                key: "points".into(),
+                message: format!(
+                    "a point selection needs one list per frame ({}), all of one length",
+                    self.frames()
+                ),
+            });
+        }
+        self.gather_points(len, |f| &per_frame[f])
+    }
+
+    fn gather_points<'a>(
+        &self,
+        len: usize,
+        indices_of: impl Fn(usize) -> &'a [usize],
+    ) -> Result<Self, EpisodeErrorKind> {
         let n = self.parts.points_per_frame;
-        if let Some(&bad) = indices.iter().find(|&&i| i >= n) {
+        let t = self.frames();
+        if let Some(&bad) = (0..t).flat_map(&indices_of).find(|&&i| i >= n) {
             return Err(EpisodeErrorKind::BadArray {
                 key: "points".into(),
                 message: format!("point index {bad} is out of range (N = {n})"),
             });
         }
-        let t = self.frames();
         let pick = |frame: usize, i: usize| frame * n + i;
         let mut parts = self.parts.clone();
-        parts.points_per_frame = indices.len();
+        parts.points_per_frame = len;
         parts.points = (0..t)
-            .flat_map(|f| indices.iter().map(move |&i| self.parts.points[pick(f, i)]))
+            .flat_map(|f| {
+                indices_of(f)
+                    .iter()
+                    .map(move |&i| self.parts.points[pick(f, i)])
+            })
             .collect();
         parts.colors = self.parts.colors.as_ref().map(|c| {
             (0..t)
-                .flat_map(|f| indices.iter().map(move |&i| c[pick(f, i)]))
+                .flat_map(|f| indices_of(f).iter().map(move |&i| c[pick(f, i)]))
                 .collect()
         });
         for layer in &mut parts.layers {
             if layer.kind() == LayerKind::Point
-                && let Some(selected) = layer.array.select_points(indices)
+                && let Some(selected) = layer.array.select_points_by(len, &indices_of)
             {
                 layer.array = selected;
             }

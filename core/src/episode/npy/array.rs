@@ -204,14 +204,46 @@ impl NpyArray {
     /// ```
     #[must_use]
     pub fn select_points(&self, indices: &[usize]) -> Option<Self> {
+        self.select_points_by(indices.len(), |_| indices)
+    }
+
+    /// Keep, in frame `f`, the points `per_frame[f]` (every list as long, one per frame):
+    /// shape `(T, len, ...)`, dtype kept. `None` as for [`Self::select_points`], or when the
+    /// lists are not one per frame of equal length.
+    ///
+    /// ```
+    /// use umr_core::episode::npy::{ArrayData, NpyArray};
+    /// let a = NpyArray { shape: vec![2, 3], data: ArrayData::I32(vec![0, 1, 2, 10, 11, 12]) };
+    /// let b = a.select_points_per_frame(&[vec![1], vec![2]]).unwrap();
+    /// assert_eq!(b.data, ArrayData::I32(vec![1, 12]));
+    /// ```
+    #[must_use]
+    pub fn select_points_per_frame(&self, per_frame: &[Vec<usize>]) -> Option<Self> {
+        let len = per_frame.first().map_or(0, Vec::len);
+        if per_frame.len() != *self.shape.first()? || per_frame.iter().any(|k| k.len() != len) {
+            return None;
+        }
+        self.select_points_by(len, |f| &per_frame[f])
+    }
+
+    /// Keep, in frame `f`, the `len` points `indices_of(f)`: the one gather behind
+    /// [`Self::select_points`] and [`Self::select_points_per_frame`]. `None` as for those.
+    #[must_use]
+    pub fn select_points_by<'a>(
+        &self,
+        len: usize,
+        indices_of: impl Fn(usize) -> &'a [usize],
+    ) -> Option<Self> {
         let (&frames, &points) = (self.shape.first()?, self.shape.get(1)?);
-        if indices.iter().any(|&i| i >= points) || self.data.len() != self.element_count() {
+        if (0..frames).any(|f| indices_of(f).iter().any(|&i| i >= points))
+            || self.data.len() != self.element_count()
+        {
             return None;
         }
         let group: usize = self.shape[2..].iter().product();
         let order: Vec<usize> = (0..frames)
             .flat_map(|f| {
-                indices
+                indices_of(f)
                     .iter()
                     .flat_map(move |&i| (0..group).map(move |g| (f * points + i) * group + g))
             })
@@ -237,7 +269,7 @@ impl NpyArray {
             ArrayData::Unicode { .. } | ArrayData::Bytes { .. } => return None,
         };
         let mut shape = self.shape.clone();
-        shape[1] = indices.len();
+        shape[1] = len;
         Some(Self { shape, data })
     }
 

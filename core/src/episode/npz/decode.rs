@@ -3,12 +3,22 @@
 //! ones (`colors`, `timestamps`, `instruction`, the camera calibration), the layers and the
 //! entries kept verbatim. Every error names the key, and the frame where there is one; the
 //! model ([`Episode::new`]) then checks the invariants across keys.
+//!
+//! A human demonstration has `hand_keypoints` (T, 21, 3) instead of `ee_pose`: the pose, and
+//! the gripper unless the file has one, come from the hand ([`crate::episode::hand`]). The
+//! points labelled `hand_label` (the demonstrator's hand) are dropped, in any episode. The
+//! keypoints stay in the episode as an entry kept verbatim.
 
 use std::borrow::Cow;
 
 use nalgebra::{Isometry3, Matrix3, Matrix4, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 use super::archive::{NpzEntry, read_npz_entries};
+use crate::episode::hand::hand_points::drop_hand_points;
+use crate::episode::hand::{
+    HAND_KEYPOINTS, HAND_KEYPOINTS_KEY, HAND_LABEL_KEY, HAND_ORDER_KEY, HandOptions, HandOrder,
+    virtual_gripper,
+};
 use crate::episode::layer_names::is_defined_layer;
 use crate::episode::model::{Episode, EpisodeParts, FloatPrecision, Layer};
 use crate::episode::npy::{ArrayData, NpyArray, f16_to_f32, parse_npy, split_npy};
@@ -235,13 +245,148 @@ fn parse_key(key: &str, raw: &[u8]) -> Result<NpyArray, EpisodeErrorKind> {
 }
 
 /// Decode an episode from NPZ bytes (errors without the file name; see
-/// [`super::read_npz_bytes`]).
+/// [`super::read_npz_bytes`]); a hand demonstration is read with the file's own hand keys.
 pub fn decode_episode(bytes: &[u8]) -> Result<Episode, EpisodeErrorKind> {
+    decode_episode_with(bytes, &HandOptions::default())
+}
+
+fn hand_keypoints(
+    array: &NpyArray,
+    t: usize,
+) -> Result<Vec<[[f64; 3]; HAND_KEYPOINTS]>, EpisodeErrorKind> {
+    let values = float_values(HAND_KEYPOINTS_KEY, array)?;
+    match array.shape.as_slice() {
+        [found, HAND_KEYPOINTS, 3] if *found != t => Err(EpisodeErrorKind::FrameCountMismatch {
+            key: HAND_KEYPOINTS_KEY.into(),
+            found: *found,
+            expected: t,
+        }),
+        [_, HAND_KEYPOINTS, 3] => Ok(values
+            .chunks_exact(HAND_KEYPOINTS * 3)
+            .map(|frame| {
+                std::array::from_fn(|j| [frame[3 * j], frame[3 * j + 1], frame[3 * j + 2]])
+            })
+            .collect()),
+        other => Err(bad(
+            HAND_KEYPOINTS_KEY,
+            format!("expected shape ({t}, {HAND_KEYPOINTS}, 3), found {other:?}"),
+        )),
+    }
+}
+
+/// The file's own hand keys: its joint order and the hand's label.
+fn file_hand_keys(
+    entries: &[NpzEntry<'_>],
+) -> Result<(Option<HandOrder>, Option<i64>), EpisodeErrorKind> {
+    let find = |key: &str| entries.iter().find(|(k, _)| k == key).map(|(_, raw)| raw);
+    let order = find(HAND_ORDER_KEY)
+        .map(|raw| {
+            let array = parse_key(HAND_ORDER_KEY, raw)?;
+            let text = array
+                .as_text()
+                .ok_or_else(|| bad(HAND_ORDER_KEY, "expected a 0-d string"))?;
+            text.parse::<HandOrder>()
+                .map_err(|e| bad(HAND_ORDER_KEY, e))
+        })
+        .transpose()?;
+    let label = find(HAND_LABEL_KEY)
+        .map(|raw| {
+            let array = parse_key(HAND_LABEL_KEY, raw)?;
+            match (array.shape.as_slice(), array.data.get_f64(0)) {
+                #[allow(clippy::cast_possible_truncation)]
+                ([], Some(v)) if v.fract() == 0.0 && v.abs() < 2f64.powi(53) => Ok(v as i64),
+                _ => Err(bad(HAND_LABEL_KEY, "expected a 0-d integer")),
+            }
+        })
+        .transpose()?;
+    Ok((order, label))
+}
+
+/// The end-effector poses and the gripper, from `ee_pose` and `gripper`, or from the hand.
+struct Motion {
+    ee_pose: Vec<Matrix4<f64>>,
+    gripper: Vec<f64>,
+    gripper_precision: FloatPrecision,
+    /// The instance whose points are dropped.
+    hand_label: Option<i64>,
+}
+
+fn decode_motion(
+    entries: &mut Vec<NpzEntry<'_>>,
+    t: usize,
+    hand: &HandOptions,
+) -> Result<Motion, EpisodeErrorKind> {
+    let ee_raw = take(entries, "ee_pose");
+    let hand_raw = match &ee_raw {
+        Some(_) => None,
+        None => Some(
+            entries
+                .iter()
+                .find(|(k, _)| k == HAND_KEYPOINTS_KEY)
+                .map(|(_, raw)| raw.clone())
+                .ok_or(EpisodeErrorKind::MissingKey("ee_pose"))?,
+        ),
+    };
+    let gripper_raw = take(entries, "gripper");
+    let (file_order, file_label) = file_hand_keys(entries)?;
+    let (ee_pose, hand_gripper, hand_label) = match (ee_raw, hand_raw) {
+        (Some(_), _) if hand.order.is_some() => {
+            return Err(bad(
+                "ee_pose",
+                "the file has its own end-effector poses; a hand joint order applies only to \
+                 a hand demonstration (`hand_keypoints` without `ee_pose`)",
+            ));
+        }
+        (Some(raw), _) => (
+            decode_ee_pose(&parse_key("ee_pose", &raw)?, t)?,
+            None,
+            hand.hand_label.or(file_label),
+        ),
+        (None, Some(raw)) => {
+            let frames = hand_keypoints(&parse_key(HAND_KEYPOINTS_KEY, &raw)?, t)?;
+            let order = hand.order.or(file_order).unwrap_or_default();
+            let gripper =
+                virtual_gripper(&frames, &order.joints(), &hand.gripper).map_err(|e| {
+                    EpisodeErrorKind::HandFrame {
+                        frame: e.frame,
+                        order: order.name(),
+                        message: e.message,
+                    }
+                })?;
+            (
+                gripper.world_from_ee,
+                Some(gripper.gripper),
+                hand.hand_label.or(file_label),
+            )
+        }
+        (None, None) => return Err(EpisodeErrorKind::MissingKey("ee_pose")),
+    };
+    let (gripper, gripper_precision) = match (gripper_raw, hand_gripper) {
+        (Some(raw), _) => {
+            let gripper_array = parse_key("gripper", &raw)?;
+            let precision = if matches!(gripper_array.data, ArrayData::F64(_)) {
+                FloatPrecision::F64
+            } else {
+                FloatPrecision::F32
+            };
+            (decode_series("gripper", &gripper_array, t)?, precision)
+        }
+        (None, Some(from_hand)) => (from_hand, FloatPrecision::F64),
+        (None, None) => return Err(EpisodeErrorKind::MissingKey("gripper")),
+    };
+    Ok(Motion {
+        ee_pose,
+        gripper,
+        gripper_precision,
+        hand_label,
+    })
+}
+
+/// [`decode_episode`], reading a hand demonstration as `hand` says where it names something
+/// (the file's own keys elsewhere).
+pub fn decode_episode_with(bytes: &[u8], hand: &HandOptions) -> Result<Episode, EpisodeErrorKind> {
     let mut entries = read_npz_entries(bytes)?;
     let points_raw = take(&mut entries, "points").ok_or(EpisodeErrorKind::MissingKey("points"))?;
-    let ee_raw = take(&mut entries, "ee_pose").ok_or(EpisodeErrorKind::MissingKey("ee_pose"))?;
-    let gripper_raw =
-        take(&mut entries, "gripper").ok_or(EpisodeErrorKind::MissingKey("gripper"))?;
     let (t, n, points) = decode_points(&points_raw)?;
     drop(points_raw);
     if t == 0 {
@@ -252,14 +397,12 @@ pub fn decode_episode(bytes: &[u8]) -> Result<Episode, EpisodeErrorKind> {
             "point clouds are empty (N = 0 points per frame)",
         ));
     }
-    let ee_pose = decode_ee_pose(&parse_key("ee_pose", &ee_raw)?, t)?;
-    let gripper_array = parse_key("gripper", &gripper_raw)?;
-    let gripper_precision = if matches!(gripper_array.data, ArrayData::F64(_)) {
-        FloatPrecision::F64
-    } else {
-        FloatPrecision::F32
-    };
-    let gripper = decode_series("gripper", &gripper_array, t)?;
+    let Motion {
+        ee_pose,
+        gripper,
+        gripper_precision,
+        hand_label,
+    } = decode_motion(&mut entries, t, hand)?;
     let colors = take(&mut entries, "colors")
         .map(|raw| decode_colors(&raw, t, n))
         .transpose()?;
@@ -316,7 +459,7 @@ pub fn decode_episode(bytes: &[u8]) -> Result<Episode, EpisodeErrorKind> {
             _ => extras.push((key, raw.into_owned())),
         }
     }
-    Episode::new(EpisodeParts {
+    let episode = Episode::new(EpisodeParts {
         points_per_frame: n,
         points,
         colors,
@@ -329,5 +472,9 @@ pub fn decode_episode(bytes: &[u8]) -> Result<Episode, EpisodeErrorKind> {
         camera_extrinsics,
         layers,
         extras,
-    })
+    })?;
+    match hand_label {
+        Some(label) => Ok(drop_hand_points(&episode, label)?.0),
+        None => Ok(episode),
+    }
 }

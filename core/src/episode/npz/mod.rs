@@ -13,9 +13,10 @@ pub mod encode;
 use std::path::Path;
 
 pub use archive::{NpzEntry, NpzWriter, read_npz_arrays, read_npz_entries};
-pub use decode::{QUATERNION_NORM_TOLERANCE, decode_episode};
+pub use decode::{QUATERNION_NORM_TOLERANCE, decode_episode, decode_episode_with};
 pub use encode::{episode_arrays, write_npz_bytes, write_npz_bytes_reusing};
 
+use super::hand::HandOptions;
 use super::model::Episode;
 use super::npy::{NpyArray, write_npy};
 use crate::error::{EpisodeError, EpisodeErrorKind};
@@ -53,8 +54,15 @@ pub fn read_npz_bytes(name: &str, bytes: &[u8]) -> Result<Episode, EpisodeError>
 
 /// Read an episode file.
 pub fn read_npz_file(path: &Path) -> Result<Episode, EpisodeError> {
+    read_npz_file_with(path, &HandOptions::default())
+}
+
+/// Read an episode file; a hand demonstration is read as `hand` says (the file's own hand
+/// keys where it names nothing).
+pub fn read_npz_file_with(path: &Path, hand: &HandOptions) -> Result<Episode, EpisodeError> {
+    let name = path.display().to_string();
     let bytes = read_bytes(path)?;
-    read_npz_bytes(&path.display().to_string(), &bytes)
+    decode_episode_with(&bytes, hand).map_err(|kind| EpisodeError::new(name, kind))
 }
 
 /// Write an episode to `path` atomically.
