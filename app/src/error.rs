@@ -65,6 +65,10 @@ pub enum AppError {
     /// A file other than an episode could not be read or written.
     #[error(transparent)]
     File(#[from] FileError),
+    /// Logging to Rerun failed (the recording stream, its encoder, or a viewer to reach).
+    #[cfg(not(target_arch = "wasm32"))]
+    #[error("rerun: {0}")]
+    Rerun(String),
     /// JSON serialisation failed.
     #[error("cannot serialise JSON: {0}")]
     Json(#[from] serde_json::Error),

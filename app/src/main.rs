@@ -9,9 +9,11 @@ use anyhow::Result;
 use clap::Parser as _;
 use umr_app::cli::{Cli, Command, parse_size};
 use umr_app::commands;
+use umr_app::commands::rerun_stream::{self, RerunTarget};
 use umr_app::progress::Progress;
 use umr_app::sample::sample_path;
 use umr_app::viewer::native;
+use umr_core::geometry::horizon::DEFAULT_HORIZON;
 
 fn run(cli: Cli) -> Result<String> {
     Ok(match cli.command {
@@ -21,8 +23,19 @@ fn run(cli: Cli) -> Result<String> {
                 Some(file) => file,
                 None => sample_path()?,
             };
-            native::run(&file).map(|()| String::new())?
+            match args.rerun {
+                // Rerun is the viewer: stream to it instead of opening a window.
+                Some(target) => rerun_stream::stream(&rerun_stream::StreamOptions {
+                    input: file,
+                    target: RerunTarget::parse(&target),
+                    model: args.model,
+                    predict_every: args.predict_every,
+                    log: umr_app::cli::log_options(DEFAULT_HORIZON),
+                })?,
+                None => native::run(&file).map(|()| String::new())?,
+            }
         }
+        Some(Command::ExportRrd(args)) => commands::export_rrd::run(&args.try_into()?)?,
         Some(Command::Info(args)) => {
             let file = match args.file {
                 Some(file) => file,

@@ -243,6 +243,46 @@ fn convert_hand_flags_are_checked() {
     assert!(!out.exists());
 }
 
+#[test]
+fn export_rrd_and_view_rerun_flags_are_checked() {
+    let tmp = temp_dir("export_rrd");
+    let sample = sample();
+    let out = tmp.path().join("x.rrd");
+    let (sample_arg, out_arg) = (sample.to_str().unwrap(), out.to_str().unwrap());
+    assert_one_line_error(
+        &umr(&["export-rrd", sample_arg, "--out", out_arg, "--horizon", "0"]),
+        "--horizon",
+    );
+    assert_one_line_error(
+        &umr(&[
+            "export-rrd",
+            sample_arg,
+            "--out",
+            out_arg,
+            "--predict-every",
+            "0",
+        ]),
+        "--predict-every",
+    );
+    assert!(!out.exists());
+    // A checkpoint is streamed only with --rerun: clap refuses it alone.
+    let alone = umr(&["view", sample_arg, "--model", "assets/policy"]);
+    assert!(!alone.status.success());
+    assert!(String::from_utf8_lossy(&alone.stderr).contains("--rerun"));
+    // Nothing listens there: a clear error, no window, no hang.
+    let refused = umr(&["view", sample_arg, "--rerun", "not a url"]);
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("rerun"));
+    let written = umr(&["export-rrd", sample_arg, "--out", out_arg]);
+    assert!(
+        written.status.success(),
+        "{}",
+        String::from_utf8_lossy(&written.stderr)
+    );
+    assert!(String::from_utf8_lossy(&written.stdout).contains("222 frames"));
+    assert!(std::fs::metadata(&out).unwrap().len() > 1_000_000);
+}
+
 fn decode_png(path: &Path) -> (u32, u32, Vec<u8>) {
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
     let mut reader = decoder.read_info().unwrap();

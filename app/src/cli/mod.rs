@@ -10,6 +10,7 @@ mod augment_args;
 mod convert_args;
 mod policy_args;
 mod render_args;
+mod rerun_args;
 mod robot_args;
 mod segment_args;
 mod values;
@@ -26,6 +27,7 @@ pub use augment_args::AugmentArgs;
 pub use convert_args::ConvertArgs;
 pub use policy_args::{EvalArgs, InferArgs, PolicySize, TrainArgs};
 pub use render_args::{RenderArgs, parse_ghosts, parse_size};
+pub use rerun_args::{ExportRrdArgs, log_options};
 pub use robot_args::{DriveArgs, ReplayArgs, RobotArgs, parse_workspace};
 pub use segment_args::SegmentArgs;
 pub use values::{CameraArg, ColorArg, CompressionArg, ViewArg};
@@ -59,6 +61,8 @@ pub enum Command {
     Augment(AugmentArgs),
     /// Validate and rewrite an episode (atomic; never over the input).
     Convert(ConvertArgs),
+    /// Write a demonstration (with DES variants and policy predictions) as a Rerun recording.
+    ExportRrd(ExportRrdArgs),
     /// Train the policy (coupled flow matching over World and Ego) on demonstrations.
     Train(TrainArgs),
     /// Predict both action chunks at one frame with a trained policy.
@@ -80,6 +84,18 @@ pub enum Command {
 pub struct ViewArgs {
     /// Episode NPZ.
     pub file: Option<PathBuf>,
+    /// View it in Rerun instead of this viewer: stream the episode (and, with --model, the
+    /// policy's predictions as they are made) to a Rerun viewer, spawned from the `rerun`
+    /// executable on the PATH (`pip install rerun-sdk`), or the one at this URL
+    /// (`rerun+http://127.0.0.1:9876/proxy`).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "spawn")]
+    pub rerun: Option<String>,
+    /// With --rerun, a policy checkpoint directory whose predictions are streamed.
+    #[arg(long, requires = "rerun")]
+    pub model: Option<PathBuf>,
+    /// With --model, predict at every K-th frame.
+    #[arg(long, default_value_t = 16)]
+    pub predict_every: usize,
 }
 
 /// Arguments of `umr info`.
