@@ -36,6 +36,7 @@ fn run(cli: Cli) -> Result<String> {
             }
         }
         Some(Command::ExportRrd(args)) => commands::export_rrd::run(&args.try_into()?)?,
+        Some(Command::ExportPly(args)) => commands::export_ply::run(&args.try_into()?)?,
         Some(Command::Info(args)) => {
             let file = match args.file {
                 Some(file) => file,

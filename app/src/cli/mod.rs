@@ -8,6 +8,7 @@
 
 mod augment_args;
 mod convert_args;
+mod ply_args;
 mod policy_args;
 mod render_args;
 mod rerun_args;
@@ -25,6 +26,7 @@ use umr_core::geometry::horizon::DEFAULT_HORIZON;
 
 pub use augment_args::AugmentArgs;
 pub use convert_args::ConvertArgs;
+pub use ply_args::ExportPlyArgs;
 pub use policy_args::{EvalArgs, InferArgs, PolicySize, TrainArgs};
 pub use render_args::{RenderArgs, parse_ghosts, parse_size};
 pub use rerun_args::{ExportRrdArgs, log_options};
@@ -63,6 +65,8 @@ pub enum Command {
     Convert(ConvertArgs),
     /// Write a demonstration (with DES variants and policy predictions) as a Rerun recording.
     ExportRrd(ExportRrdArgs),
+    /// Write one frame's cloud as PLY, its colours and per-point layers as vertex properties.
+    ExportPly(ExportPlyArgs),
     /// Train the policy (coupled flow matching over World and Ego) on demonstrations.
     Train(TrainArgs),
     /// Predict both action chunks at one frame with a trained policy.

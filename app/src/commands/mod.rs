@@ -6,6 +6,7 @@ pub mod augment;
 pub mod convert;
 pub mod drive;
 pub mod eval;
+pub mod export_ply;
 pub mod export_rrd;
 pub mod flow;
 pub mod infer;

@@ -1,7 +1,7 @@
 //! Episode data: the [`Episode`] model, the NPY/NPZ codec, the gripper's closed runs and
 //! events, human hand demonstrations read as a virtual gripper, the place window around a
-//! release, the layer names, which points World Flow carries, ground truth, summaries and
-//! subsampling.
+//! release, the layer names, which points World Flow carries, ground truth, summaries,
+//! subsampling and one frame as PLY.
 
 pub mod foreground;
 pub mod gripper;
@@ -12,6 +12,7 @@ pub mod model;
 pub mod npy;
 pub mod npz;
 pub mod place_window;
+pub mod ply;
 pub mod subsample;
 pub mod summary;
 pub mod truth;
