@@ -149,7 +149,10 @@ fn a_frame_reads_back_in_plyfile_with_its_colours_layers_and_pose() {
                 row["big_ids"].as_f64().unwrap(),
                 ((k as i64) << 33) as f64
             ));
-            assert_eq!(row["flag"].as_u64().unwrap(), u64::from(k.is_multiple_of(3)));
+            assert_eq!(
+                row["flag"].as_u64().unwrap(),
+                u64::from(k.is_multiple_of(3))
+            );
             assert!(close(row["distance"].as_f64().unwrap(), k as f64 * 1e-3));
         }
     }
