@@ -80,6 +80,13 @@ fn rows_by_entity(summary: &str) -> BTreeMap<(String, String), usize> {
     rows
 }
 
+/// The rows logged to `path` with `archetype`; 0 when none.
+fn rows_of(rows: &BTreeMap<(String, String), usize>, path: &str, archetype: &str) -> usize {
+    rows.get(&(path.to_owned(), archetype.to_owned()))
+        .copied()
+        .unwrap_or(0)
+}
+
 /// The cells of each data row of the `-vvv` table of `entity`'s chunk holding `column`.
 fn table_rows(dump: &str, entity: &str, column: &str) -> (Vec<String>, Vec<Vec<String>>) {
     let cells = |line: &str| -> Vec<String> {
@@ -149,11 +156,7 @@ fn an_exported_recording_reads_back_in_rerun_with_the_episodes_entities_rows_and
     let frames = episode.frames();
     rerun(&["rrd", "verify"], &out);
     let rows = rows_by_entity(&rerun(&["rrd", "print", "-v"], &out));
-    let row = |path: &str, archetype: &str| {
-        rows.get(&(path.to_owned(), archetype.to_owned()))
-            .copied()
-            .unwrap_or(0)
-    };
+    let row = |path: &str, archetype: &str| rows_of(&rows, path, archetype);
     assert_eq!(row("/world/cloud", "Points3D"), frames, "{rows:?}");
     assert_eq!(row("/world/ee", "Transform3D"), frames);
     assert_eq!(row("/world/ee", "TransformAxes3D"), 1);
@@ -263,11 +266,7 @@ fn view_rerun_streams_the_episode_and_live_predictions_to_a_running_rerun() {
     server.wait().unwrap();
     let rows = rows_by_entity(&rerun(&["rrd", "print", "-v"], &saved));
     let frames = read_npz_file(&sample).unwrap().frames();
-    let row = |path: &str, archetype: &str| {
-        rows.get(&(path.to_owned(), archetype.to_owned()))
-            .copied()
-            .unwrap_or(0)
-    };
+    let row = |path: &str, archetype: &str| rows_of(&rows, path, archetype);
     assert_eq!(row("/world/cloud", "Points3D"), frames, "{rows:?}");
     assert_eq!(row("/world/ee", "Transform3D"), frames);
     assert_eq!(row("/policy/ego_prediction", "LineStrips3D"), 3);
