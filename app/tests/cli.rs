@@ -273,6 +273,16 @@ fn export_rrd_and_view_rerun_flags_are_checked() {
     let refused = umr(&["view", sample_arg, "--rerun", "not a url"]);
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains("rerun"));
+    // A valid URL where nothing listens: an error at once, not a hang.
+    assert_one_line_error(
+        &umr(&[
+            "view",
+            sample_arg,
+            "--rerun",
+            "rerun+http://127.0.0.1:9/proxy",
+        ]),
+        "nothing listens there",
+    );
     let written = umr(&["export-rrd", sample_arg, "--out", out_arg]);
     assert!(
         written.status.success(),

@@ -43,8 +43,15 @@ pub struct ExportRrdOptions {
     pub force: bool,
 }
 
+/// A Rerun error as one line (some of its messages span several).
 pub(crate) fn rerun_error(error: impl std::fmt::Display) -> AppError {
-    AppError::Rerun(error.to_string())
+    AppError::Rerun(
+        error
+            .to_string()
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" "),
+    )
 }
 
 /// Log the predictions of the checkpoint `model` at every `every`-th frame of `episode`.

@@ -14,6 +14,9 @@ use super::export_rrd::{APPLICATION_ID, log_predictions, rerun_error};
 use super::rerun_log::{LogOptions, log_episode};
 use crate::AppError;
 
+/// How long sending what was logged may take once everything is logged.
+pub const SEND_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(30);
+
 /// Where the stream goes.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum RerunTarget {
@@ -50,6 +53,33 @@ pub struct StreamOptions {
     pub log: LogOptions,
 }
 
+/// Fail at once when nothing listens at the `host:port` of a `scheme://host:port/path` URL
+/// (the Rerun SDK would keep the data and retry forever); a URL of another form is left to
+/// the SDK to judge.
+fn check_reachable(url: &str) -> Result<(), AppError> {
+    let Some(authority) = url
+        .split_once("://")
+        .and_then(|(_, rest)| rest.split('/').next())
+    else {
+        return Ok(());
+    };
+    let Ok(addresses) = std::net::ToSocketAddrs::to_socket_addrs(authority) else {
+        return Ok(());
+    };
+    let timeout = std::time::Duration::from_secs(5);
+    if addresses
+        .into_iter()
+        .any(|a| std::net::TcpStream::connect_timeout(&a, timeout).is_ok())
+    {
+        Ok(())
+    } else {
+        Err(rerun_error(format!(
+            "{url}: nothing listens there (start a viewer with `rerun`, or leave the URL out \
+             to spawn one)"
+        )))
+    }
+}
+
 /// Stream, blocking until everything is sent.
 ///
 /// # Errors
@@ -68,6 +98,9 @@ pub fn stream(options: &StreamOptions) -> Result<String, AppError> {
             umr_core::fs::read_bytes(&model.join(file))?;
         }
     }
+    if let RerunTarget::Connect(url) = &options.target {
+        check_reachable(url)?;
+    }
     let builder = RecordingStreamBuilder::new(APPLICATION_ID);
     let rec = match &options.target {
         RerunTarget::Spawn => builder.spawn(),
@@ -79,7 +112,19 @@ pub fn stream(options: &StreamOptions) -> Result<String, AppError> {
         Some(model) => log_predictions(&rec, model, &episode, options.predict_every, 0)?,
         None => 0,
     };
-    rec.flush_blocking().map_err(rerun_error)?;
+    // A viewer that stops answering must not hang the command.
+    if let Err(error) = rec.flush_with_timeout(SEND_TIMEOUT) {
+        // Dropping the stream would wait for the unsent data forever; the command ends here.
+        std::mem::forget(rec);
+        return Err(rerun_error(format!(
+            "{}: not everything was sent within {} s ({error})",
+            match &options.target {
+                RerunTarget::Spawn => "the spawned viewer",
+                RerunTarget::Connect(url) => url.as_str(),
+            },
+            SEND_TIMEOUT.as_secs()
+        )));
+    }
     let mut report = format!(
         "streamed {} to Rerun: {} frames, {} points",
         options.input.display(),
