@@ -9,6 +9,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::collections::BTreeMap;
+use std::os::unix::process::CommandExt as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -230,15 +231,19 @@ fn view_rerun_streams_the_episode_and_live_predictions_to_a_running_rerun() {
         .local_addr()
         .unwrap()
         .port();
-    // A Rerun server with no window that writes what it receives to a file.
+    // A Rerun server with no window that writes what it receives to a file, in a process
+    // group of its own: the venv's `rerun` is a Python wrapper around the real executable,
+    // and both must stop.
     let mut server = Command::new(rerun_cli())
         .args(["--port", &port.to_string(), "--save"])
         .arg(&saved)
         .env("RERUN_ANALYTICS", "0")
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
+        .process_group(0)
         .spawn()
         .unwrap();
+    let group = format!("-{}", server.id());
     let deadline = std::time::Instant::now() + std::time::Duration::from_mins(1);
     while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
         assert!(std::time::Instant::now() < deadline, "rerun did not listen");
@@ -257,13 +262,23 @@ fn view_rerun_streams_the_episode_and_live_predictions_to_a_running_rerun() {
         })
         .unwrap();
     assert!(report.contains("3 policy predictions"), "{report}");
-    // Stop the server as Ctrl-C would, so that it closes the file.
-    let stopped = Command::new("kill")
-        .args(["-INT", &server.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(stopped.success());
-    server.wait().unwrap();
+    // Stop the server (it writes what it receives as it comes, and ignores SIGINT without a
+    // terminal); a server that outlives 30 s is killed and the test fails.
+    let signal = |name: &str| {
+        Command::new("kill")
+            .args([name, "--", &group])
+            .status()
+            .unwrap()
+    };
+    assert!(signal("-TERM").success());
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while server.try_wait().unwrap().is_none() {
+        if std::time::Instant::now() > deadline {
+            signal("-KILL");
+            panic!("the rerun server did not stop on SIGTERM");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
     let rows = rows_by_entity(&rerun(&["rrd", "print", "-v"], &saved));
     let frames = read_npz_file(&sample).unwrap().frames();
     let row = |path: &str, archetype: &str| rows_of(&rows, path, archetype);
