@@ -4,9 +4,12 @@
 //! path, or the place target), and a two-finger gripper with a hand, all resampled
 //! independently every frame (no point correspondence across frames, as from a depth sensor).
 
+use std::sync::Arc;
+
 use nalgebra::{Isometry3, Point3, Vector3};
 use umr_core::episode::{Episode, EpisodeParts};
 use umr_core::rng::SplitMix64;
+use umr_core::segmentation::{LabelRoles, SegmentationScores, TeacherConfig, evaluate, segment};
 
 /// Label of table points.
 pub const TABLE: i64 = 0;
@@ -16,6 +19,40 @@ pub const PICKED: i64 = 1;
 pub const UNTOUCHED: i64 = 2;
 /// Label of the gripper.
 pub const GRIPPER: i64 = 3;
+
+/// The teacher's scores on a scene's labels (T·N, frame-major): [`PICKED`] manipulated,
+/// [`UNTOUCHED`] untouched, the `ignored` labels left out; the default teacher, q ≥ 0.5.
+///
+/// # Panics
+/// When the teacher fails, as a test should.
+#[must_use]
+pub fn teacher_scores(
+    episode: &Arc<Episode>,
+    labels: &[i64],
+    ignored: &[i64],
+) -> SegmentationScores {
+    let segmentation = segment(
+        Arc::clone(episode),
+        &TeacherConfig::default(),
+        &mut |_, _| true,
+    )
+    .expect("the teacher segments a synthetic scene");
+    let roles = LabelRoles {
+        manipulated: vec![PICKED],
+        ignored: ignored.to_vec(),
+        untouched: vec![UNTOUCHED],
+        target: Vec::new(),
+    };
+    evaluate(
+        &segmentation.foreground,
+        labels,
+        episode.points_per_frame(),
+        episode.gripper(),
+        &roles,
+        0.5,
+        episode.frames(),
+    )
+}
 
 /// A scene: the episode and its labels (T·N, frame-major).
 pub struct Scene {

@@ -17,9 +17,8 @@ use umr_core::episode::npz::{read_npz_file, write_npz_arrays_bytes};
 use umr_core::episode::{Compression, Episode, read_npz_bytes};
 use umr_core::geometry::se3::rotation_distance_rad;
 use umr_core::rng::SplitMix64;
-use umr_core::segmentation::{LabelRoles, TeacherConfig, evaluate, segment};
 use umr_tests::hands::{hand_in_world, to_mano_order};
-use umr_tests::scenes::{self, GRIPPER, PICKED, UNTOUCHED};
+use umr_tests::scenes::{self, GRIPPER, PICKED};
 
 fn array_f64(shape: Vec<usize>, values: Vec<f64>) -> NpyArray {
     NpyArray {
@@ -271,27 +270,7 @@ fn a_hand_demonstration_is_segmented_like_the_robots_without_the_hand_in_the_clo
         .map(|e| (e.frame, e.kind))
         .collect();
     assert_eq!(hand_events, robot_events);
-    let segmentation = segment(
-        Arc::clone(&episode),
-        &TeacherConfig::default(),
-        &mut |_, _| true,
-    )
-    .unwrap();
-    let roles = LabelRoles {
-        manipulated: vec![PICKED],
-        ignored: Vec::new(),
-        untouched: vec![UNTOUCHED],
-        target: Vec::new(),
-    };
-    let scores = evaluate(
-        &segmentation.foreground,
-        &labels,
-        episode.points_per_frame(),
-        episode.gripper(),
-        &roles,
-        0.5,
-        episode.frames(),
-    );
+    let scores = scenes::teacher_scores(&episode, &labels, &[]);
     let pooled = scores.phase("pooled").unwrap();
     assert!(pooled.object_recall.unwrap() >= 0.85, "{pooled:?}");
     assert!(pooled.background_fpr.unwrap() <= 0.02, "{pooled:?}");

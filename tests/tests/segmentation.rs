@@ -16,7 +16,7 @@ use umr_core::segmentation::comotion::{
 };
 use umr_core::segmentation::config::Aggregation;
 use umr_core::segmentation::{LabelRoles, TeacherConfig, evaluate, segment};
-use umr_tests::scenes::{self, GRIPPER, PICKED, UNTOUCHED};
+use umr_tests::scenes::{self, GRIPPER};
 
 fn random_cloud(rng: &mut SplitMix64, n: usize, scale: f32) -> Vec<[f32; 3]> {
     let mut u = || (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32 * scale;
@@ -434,27 +434,7 @@ fn synthetic_pick_and_place_with_an_untouched_second_object() {
     ] {
         let scene = scenes::pick_and_place(100, pick, place, other, seed);
         let episode = Arc::new(scene.episode);
-        let segmentation = segment(
-            Arc::clone(&episode),
-            &TeacherConfig::default(),
-            &mut |_, _| true,
-        )
-        .unwrap();
-        let roles = LabelRoles {
-            manipulated: vec![PICKED],
-            ignored: vec![GRIPPER],
-            untouched: vec![UNTOUCHED],
-            target: Vec::new(),
-        };
-        let scores = evaluate(
-            &segmentation.foreground,
-            &scene.labels,
-            episode.points_per_frame(),
-            episode.gripper(),
-            &roles,
-            0.5,
-            episode.frames(),
-        );
+        let scores = scenes::teacher_scores(&episode, &scene.labels, &[GRIPPER]);
         let pooled = scores.phase("pooled").unwrap();
         assert!(
             pooled.object_recall.unwrap() >= 0.85,

@@ -58,11 +58,6 @@ impl TryFrom<ExportRrdArgs> for ExportRrdOptions {
                 "--horizon must be at least 1".into(),
             ));
         }
-        if args.predict_every == 0 {
-            return Err(AppError::InvalidArgument(
-                "--predict-every must be at least 1".into(),
-            ));
-        }
         Ok(Self {
             input: args.file,
             output: args.out,
