@@ -58,6 +58,20 @@ fn options(input: PathBuf, output: PathBuf) -> ExportRrdOptions {
     }
 }
 
+/// `rerun ARGS FILE`'s standard output, or `None` when it fails (a file still being written).
+fn try_rerun(args: &[&str], file: &Path) -> Option<String> {
+    let output = Command::new(rerun_cli())
+        .args(args)
+        .arg(file)
+        .env("RERUN_ANALYTICS", "0")
+        .output()
+        .ok()?;
+    output
+        .status
+        .success()
+        .then(|| String::from_utf8_lossy(&output.stdout).into_owned())
+}
+
 /// Rows per (entity path, archetype) from `rerun rrd print -v`'s chunk lines, e.g.
 /// `Chunk(chunk_…) with 61 rows (1.9 MiB) - /world/cloud - data columns: [/world/cloud@Points3D:colors …]`.
 fn rows_by_entity(summary: &str) -> BTreeMap<(String, String), usize> {
@@ -262,6 +276,22 @@ fn view_rerun_streams_the_episode_and_live_predictions_to_a_running_rerun() {
         })
         .unwrap();
     assert!(report.contains("3 policy predictions"), "{report}");
+    // The client has sent everything; the server writes it to the file on its own time.
+    // Wait (bounded) until the file holds the last prediction before stopping the server,
+    // so that the test does not race the server's writer.
+    let frames = read_npz_file(&sample).unwrap().frames();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_mins(1);
+    while std::time::Instant::now() < deadline {
+        let written = try_rerun(&["rrd", "print", "-v"], &saved).is_some_and(|summary| {
+            let rows = rows_by_entity(&summary);
+            rows_of(&rows, "/policy/ego_prediction", "LineStrips3D") == 3
+                && rows_of(&rows, "/world/cloud", "Points3D") == frames
+        });
+        if written {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
     // Stop the server (it writes what it receives as it comes, and ignores SIGINT without a
     // terminal); a server that outlives 30 s is killed and the test fails.
     let signal = |name: &str| {
@@ -280,7 +310,6 @@ fn view_rerun_streams_the_episode_and_live_predictions_to_a_running_rerun() {
         std::thread::sleep(std::time::Duration::from_millis(100));
     }
     let rows = rows_by_entity(&rerun(&["rrd", "print", "-v"], &saved));
-    let frames = read_npz_file(&sample).unwrap().frames();
     let row = |path: &str, archetype: &str| rows_of(&rows, path, archetype);
     assert_eq!(row("/world/cloud", "Points3D"), frames, "{rows:?}");
     assert_eq!(row("/world/ee", "Transform3D"), frames);
