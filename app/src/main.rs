@@ -32,7 +32,16 @@ fn run(cli: Cli) -> Result<String> {
                     predict_every: args.predict_every,
                     log: umr_app::cli::log_options(DEFAULT_HORIZON),
                 })?,
-                None => native::run(&file).map(|()| String::new())?,
+                None => native::run_with(
+                    &file,
+                    umr_core::import::ImportOptions {
+                        episode: args.episode,
+                        state_layout: args.state_layout,
+                        action_layout: args.action_layout,
+                        ..umr_core::import::ImportOptions::default()
+                    },
+                )
+                .map(|()| String::new())?,
             }
         }
         Some(Command::ExportRrd(args)) => commands::export_rrd::run(&args.try_into()?)?,

@@ -3,7 +3,7 @@
 //!
 //! Layers, bottom up: [`geometry`] (SE(3), the 6-D rotation, the UMR chunk), [`rng`], [`fs`]
 //! and [`cloud`] (point clouds of any origin: bounds, spacing, clusters, exact nearest
-//! search), [`episode`] (the data), then the algorithms [`segmentation`] and [`des`], which
+//! search), [`episode`] (the data) and [`import`] (other datasets' formats read into episodes), then the algorithms [`segmentation`] and [`des`], which
 //! use the layers below and not each other.
 //!
 //! No GUI, no async runtime and no threads: the crate builds for `wasm32-unknown-unknown`, so
@@ -25,6 +25,7 @@ pub mod episode;
 pub mod error;
 pub mod fs;
 pub mod geometry;
+pub mod import;
 pub mod policy;
 pub mod rng;
 pub mod robot;

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use umr_core::episode::hand::{HandOptions, HandOrder, VirtualGripperConfig};
+use umr_core::import::StateLayout;
 
 use super::values::CompressionArg;
 use crate::AppError;
@@ -12,10 +13,24 @@ use crate::commands::convert::ConvertOptions;
 /// Arguments of `umr convert`.
 #[derive(Debug, Args)]
 pub struct ConvertArgs {
-    /// Input episode NPZ.
+    /// Input: an episode NPZ, or a dataset — a DP3 / `DemoGen` zarr (a directory, or a zip of
+    /// one); the format is told by content.
     pub input: PathBuf,
-    /// Output NPZ.
+    /// Output NPZ; a directory for every episode of a dataset (`episode_000.npz` …).
     pub output: PathBuf,
+    /// Datasets: convert only this episode (0-based) into the file OUT.
+    #[arg(long)]
+    pub episode: Option<usize>,
+    /// Datasets: the layout of the state rows, left to right, e.g. `pos3,quat_xyzw4,gripper1`
+    /// or `skip7,pos3,quat_xyzw4` (fields: pos3, `quat_xyzw4`, `quat_wxyz4`, `axis_angle3`,
+    /// gripper1 (0 open … 1 closed), `gripper_pm1` (−1 … +1), skipK). Required: the pose is
+    /// never guessed.
+    #[arg(long)]
+    pub state_layout: Option<StateLayout>,
+    /// Datasets: the layout of the action rows, for the gripper when the state has none,
+    /// e.g. `skip6,gripper_pm1`.
+    #[arg(long)]
+    pub action_layout: Option<StateLayout>,
     /// Zip compression of the output.
     #[arg(long, value_enum, default_value = "deflate")]
     pub compression: CompressionArg,
@@ -84,6 +99,9 @@ impl TryFrom<ConvertArgs> for ConvertOptions {
                     ..VirtualGripperConfig::default()
                 },
             },
+            episode: args.episode,
+            state_layout: args.state_layout,
+            action_layout: args.action_layout,
             input: args.input,
             output: args.output,
             compression: args.compression.into(),

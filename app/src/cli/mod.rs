@@ -86,8 +86,17 @@ pub enum Command {
 /// Arguments of `umr view`.
 #[derive(Debug, Args)]
 pub struct ViewArgs {
-    /// Episode NPZ.
+    /// Episode NPZ, or a dataset (a DP3 zarr directory or zip; see `umr convert`).
     pub file: Option<PathBuf>,
+    /// Datasets: the episode to open (0-based; default 0).
+    #[arg(long)]
+    pub episode: Option<usize>,
+    /// Datasets: the layout of the state rows (as for `umr convert`).
+    #[arg(long)]
+    pub state_layout: Option<umr_core::import::StateLayout>,
+    /// Datasets: the layout of the action rows (as for `umr convert`).
+    #[arg(long)]
+    pub action_layout: Option<umr_core::import::StateLayout>,
     /// View it in Rerun instead of this viewer: stream the episode (and, with --model, the
     /// policy's predictions as they are made) to a Rerun viewer, spawned from the `rerun`
     /// executable on the PATH (`pip install rerun-sdk`), or the one at this URL

@@ -7,6 +7,7 @@
 //! the Robot panel (the robot link) under it.
 
 use super::controls_panel::ControlsPanel;
+use super::dataset_panel::DatasetPanel;
 use super::des_panel::DesPanel;
 use super::foreground_panel::ForegroundPanel;
 use super::inbox::FileInbox;
@@ -31,6 +32,7 @@ pub struct ViewerApp {
     state: ViewerState,
     top_bar: TopBar,
     controls: ControlsPanel,
+    dataset: DatasetPanel,
     foreground: ForegroundPanel,
     des: DesPanel,
     timeline: TimelinePanel,
@@ -49,6 +51,7 @@ impl ViewerApp {
             top_bar: TopBar::new(state.source()),
             state,
             controls: ControlsPanel,
+            dataset: DatasetPanel::default(),
             foreground: ForegroundPanel::default(),
             des: DesPanel::default(),
             timeline: TimelinePanel,
@@ -187,6 +190,8 @@ impl ViewerApp {
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     self.controls.ui(&mut self.state, ui);
+                    ui.separator();
+                    self.dataset.ui(&mut self.state, ui);
                     ui.separator();
                     self.foreground.ui(&mut self.state, ui);
                     ui.separator();

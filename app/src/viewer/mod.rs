@@ -3,6 +3,7 @@
 
 pub mod app;
 pub mod controls_panel;
+pub mod dataset_panel;
 pub mod des_panel;
 pub mod foreground_panel;
 pub mod inbox;

@@ -4,6 +4,8 @@
 
 use std::path::Path;
 
+use umr_core::import::ImportOptions;
+
 use super::app::ViewerApp;
 use super::recent;
 use super::state::ViewerState;
@@ -67,7 +69,13 @@ pub struct WindowError(#[from] eframe::Error);
 /// Open the viewer on the episode at `path`, with the remembered recent files. A file that
 /// does not open is shown in the viewer's error panel; the viewer still starts.
 pub fn run(path: &Path) -> Result<(), WindowError> {
+    run_with(path, ImportOptions::default())
+}
+
+/// [`run`], opening datasets of other formats as `import` says.
+pub fn run_with(path: &Path, import: ImportOptions) -> Result<(), WindowError> {
     let mut state = ViewerState::default();
+    state.set_import(import);
     state.set_recent(recent::load());
     state.open_path(path);
     Ok(run_window(state)?)

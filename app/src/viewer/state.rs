@@ -16,13 +16,14 @@
 //! in one file, so that no revision bump can live anywhere else; most of its length is one
 //! reader per field.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use umr_core::episode::Episode;
 use umr_core::episode::gripper::{GripperEvent, gripper_events};
-use umr_core::episode::{Episode, read_npz_bytes, read_npz_file};
 use umr_core::geometry::horizon::DEFAULT_HORIZON;
 use umr_core::geometry::{PoseDistance, UmrChunk};
+use umr_core::import::{Format, ImportOptions, read_episode, read_episodes_bytes};
 
 use crate::render::camera::OrbitCamera;
 use crate::render::offscreen::ViewFrame;
@@ -69,6 +70,24 @@ pub struct ViewerState {
     episode_revision: u64,
     cloud_revision: u64,
     overlay_revision: u64,
+    import: ImportOptions,
+    last_source: Option<OpenedSource>,
+}
+
+/// What was last opened (or tried), so that a dataset can be opened again with other import
+/// settings: a path, or the bytes of a dataset file (the browser has no paths; an episode NPZ's
+/// bytes are not kept).
+#[derive(Debug, Clone)]
+pub enum OpenedSource {
+    /// A file or directory.
+    Path(PathBuf),
+    /// A dataset file's name and bytes.
+    Bytes {
+        /// Its name.
+        name: String,
+        /// Its contents.
+        bytes: Arc<[u8]>,
+    },
 }
 
 impl Default for ViewerState {
@@ -102,6 +121,8 @@ impl Default for ViewerState {
             episode_revision: 0,
             cloud_revision: 0,
             overlay_revision: 0,
+            import: ImportOptions::default(),
+            last_source: None,
         }
     }
 }
@@ -312,9 +333,16 @@ impl ViewerState {
 
 /// Opening and replacing episodes.
 impl ViewerState {
-    /// Open a file; on error keep what was open and remember the message.
+    /// How datasets of other formats are opened (their episode and declared layouts).
+    pub fn set_import(&mut self, import: ImportOptions) {
+        self.import = import;
+    }
+
+    /// Open a file (an episode NPZ, or one episode of a dataset, as [`Self::set_import`]
+    /// says); on error keep what was open and remember the message.
     pub fn open_path(&mut self, path: &Path) -> bool {
-        match read_npz_file(path) {
+        self.last_source = Some(OpenedSource::Path(path.to_path_buf()));
+        match read_episode(path, &self.import) {
             Ok(episode) => {
                 self.set_episode(episode, path.display().to_string());
                 true
@@ -328,13 +356,50 @@ impl ViewerState {
 
     /// Open bytes (drag-and-drop, the browser); on error keep what was open.
     pub fn open_bytes(&mut self, name: &str, bytes: &[u8]) -> bool {
-        match read_npz_bytes(name, bytes) {
+        self.last_source = match Format::of_bytes(bytes) {
+            Ok(Format::Npz) | Err(_) => None,
+            Ok(_) => Some(OpenedSource::Bytes {
+                name: name.to_owned(),
+                bytes: Arc::from(bytes),
+            }),
+        };
+        let import = ImportOptions {
+            episode: Some(self.import.episode.unwrap_or(0)),
+            ..self.import.clone()
+        };
+        match read_episodes_bytes(name, bytes, &import).map(|mut all| all.remove(0).episode) {
             Ok(episode) => {
                 self.set_episode(episode, name.to_string());
                 true
             }
             Err(error) => {
                 self.error = Some(error.to_string());
+                false
+            }
+        }
+    }
+
+    /// How datasets are opened now.
+    #[must_use]
+    pub fn import(&self) -> &ImportOptions {
+        &self.import
+    }
+
+    /// What was last opened or tried.
+    #[must_use]
+    pub fn last_source(&self) -> Option<&OpenedSource> {
+        self.last_source.as_ref()
+    }
+
+    /// Open what was last opened or tried again, with `import`; `false` (and the error shown)
+    /// when it does not open or nothing was.
+    pub fn reopen_with(&mut self, import: ImportOptions) -> bool {
+        self.import = import;
+        match self.last_source.clone() {
+            Some(OpenedSource::Path(path)) => self.open_path(&path),
+            Some(OpenedSource::Bytes { name, bytes }) => self.open_bytes(&name, &bytes),
+            None => {
+                self.error = Some("no dataset was opened yet".into());
                 false
             }
         }

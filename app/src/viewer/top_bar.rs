@@ -70,7 +70,7 @@ impl TopBar {
     fn path_ui(&mut self, state: &mut ViewerState, ui: &mut egui::Ui) {
         let field = ui.add(
             egui::TextEdit::singleline(&mut self.path_input)
-                .hint_text("episode .npz path")
+                .hint_text("episode .npz, or a dataset (.zarr directory or .zip)")
                 .desired_width(360.0),
         );
         let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
@@ -80,7 +80,7 @@ impl TopBar {
         }
         if ui.button("Browse...").clicked()
             && let Some(path) = rfd::FileDialog::new()
-                .add_filter("UMR episode", &["npz"])
+                .add_filter("UMR episode or dataset", &["npz", "zip"])
                 .pick_file()
         {
             self.path_input = path.display().to_string();

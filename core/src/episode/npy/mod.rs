@@ -16,7 +16,7 @@ pub mod write;
 
 pub use array::{ArrayData, NpyArray, f16_to_f32};
 pub use header::{NpyHeader, split_npy};
-pub use read::parse_npy;
+pub use read::{decode_npy_data, parse_npy};
 pub use write::write_npy;
 
 /// Why an `.npy` file could not be read.

@@ -1,7 +1,7 @@
 //! Decoding an `.npy` file's data into an [`NpyArray`]: either byte order, C or Fortran order,
 //! every supported dtype, into C-order native values.
 
-use super::header::split_npy;
+use super::header::{NpyHeader, split_npy};
 use super::{ArrayData, NpyArray, NpyError};
 
 macro_rules! decode_numeric {
@@ -58,6 +58,13 @@ fn fortran_to_c<T: Copy>(values: Vec<T>, shape: &[usize], group: usize) -> Vec<T
 /// Parse one `.npy` file from bytes.
 pub fn parse_npy(bytes: &[u8]) -> Result<NpyArray, NpyError> {
     let (header, data) = split_npy(bytes)?;
+    decode_npy_data(&header, data)
+}
+
+/// Decode raw array bytes laid out as `header` says (dtype, byte order, C or Fortran order,
+/// shape) — an `.npy` file's data, or a zarr chunk's. `data` must hold exactly the shape's
+/// elements.
+pub fn decode_npy_data(header: &NpyHeader, data: &[u8]) -> Result<NpyArray, NpyError> {
     let le = header.little_endian;
     let shape = header.shape.clone();
     let f = header.fortran_order;

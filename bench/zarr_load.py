@@ -1,0 +1,44 @@
+"""zarr 2 reading every array of DP3 replay buffers into numpy and splitting them into
+episodes at meta/episode_ends, timed the way criterion reports it (median of runs).
+
+Usage: python zarr_load.py RUNS STORE...   (a directory, or a .zip as zarr.ZipStore writes it)
+"""
+import statistics
+import sys
+import time
+
+import numpy as np
+import zarr
+
+
+def load_all(path):
+    store = zarr.ZipStore(path, mode="r") if path.endswith(".zip") else path
+    root = zarr.open_group(store, mode="r")
+    arrays = {key: root["data"][key][:] for key in ("point_cloud", "state", "action")}
+    ends = root["meta"]["episode_ends"][:]
+    starts = np.concatenate([[0], ends[:-1]])
+    episodes = [{k: v[s:e] for k, v in arrays.items()} for s, e in zip(starts, ends)]
+    if path.endswith(".zip"):
+        store.close()
+    return arrays, episodes
+
+
+def main():
+    runs = int(sys.argv[1])
+    for path in sys.argv[2:]:
+        load_all(path)  # warm the page cache as criterion's warm-up does
+        times = []
+        for _ in range(runs):
+            start = time.perf_counter()
+            arrays, _ = load_all(path)
+            times.append(time.perf_counter() - start)
+        cloud = arrays["point_cloud"]
+        points = cloud.shape[0] * cloud.shape[1]
+        median = statistics.median(times)
+        print(f"zarr {zarr.__version__} {path.rsplit('/', 1)[-1]}: median {median * 1e3:.1f} ms, "
+              f"min {min(times) * 1e3:.1f} ms, max {max(times) * 1e3:.1f} ms over {runs} runs "
+              f"({points / median / 1e6:.1f} Mpoints/s)")
+
+
+if __name__ == "__main__":
+    main()

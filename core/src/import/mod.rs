@@ -1,0 +1,297 @@
+//! Importers: demonstrations in the formats the field already uses, read into [`Episode`]s.
+//!
+//! [`Format::of_bytes`] tells a file's format by its content, never its name (a directory with
+//! a `.zgroup` is a zarr group):
+//! our NPZ (a zip of `.npy`), a DP3 / `DemoGen` zarr v2 replay buffer ([`dp3`]; a directory, or
+//! a zip of one), HDF5 and Parquet (recognised so that the error can say they are not read yet).
+//! A dataset holds many episodes; [`read_episodes`] reads one (`episode`) or all.
+//!
+//! Datasets store the robot's state, not always a pose: the end-effector pose and the gripper
+//! come from declared row layouts ([`state_layout`]) of the state and action arrays, and a
+//! dataset whose layout is not declared or does not fit its rows is an error.
+
+pub mod blosc;
+pub mod dp3;
+pub mod state_layout;
+pub mod zarr;
+
+use std::path::Path;
+
+use nalgebra::Matrix4;
+
+use crate::episode::hand::HandOptions;
+use crate::episode::npz::decode_episode_with;
+use crate::episode::{Episode, npy::NpyArray};
+use crate::error::{EpisodeError, EpisodeErrorKind};
+use crate::fs::read_bytes;
+pub use state_layout::{LayoutError, StateLayout};
+use zarr::{ZarrStore, dir_is_zarr, zip_names_are_zarr};
+
+/// How datasets are read into episodes.
+#[derive(Debug, Clone, Default)]
+pub struct ImportOptions {
+    /// Only this episode of a dataset (0-based); `None` reads all.
+    pub episode: Option<usize>,
+    /// The layout of the state rows (pose, and maybe the gripper).
+    pub state_layout: Option<StateLayout>,
+    /// The layout of the action rows (the gripper, when the state has none).
+    pub action_layout: Option<StateLayout>,
+    /// How a hand demonstration in our NPZ becomes a gripper.
+    pub hand: HandOptions,
+}
+
+/// The formats told apart by content.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// The UMR episode NPZ.
+    Npz,
+    /// A DP3 / `DemoGen` zarr v2 replay buffer (directory or zip).
+    Dp3Zarr,
+    /// HDF5 (robomimic, LIBERO): recognised, not read yet.
+    Hdf5,
+    /// Parquet (`LeRobot`): recognised, not read yet.
+    Parquet,
+}
+
+const ZIP_MAGIC: &[u8] = b"PK\x03\x04";
+const EMPTY_ZIP_MAGIC: &[u8] = b"PK\x05\x06";
+const HDF5_MAGIC: &[u8] = b"\x89HDF\r\n\x1a\n";
+const PARQUET_MAGIC: &[u8] = b"PAR1";
+
+impl Format {
+    /// The format of `bytes` (a file's contents).
+    pub fn of_bytes(bytes: &[u8]) -> Result<Self, EpisodeErrorKind> {
+        if bytes.starts_with(HDF5_MAGIC) {
+            return Ok(Self::Hdf5);
+        }
+        if bytes.starts_with(PARQUET_MAGIC) {
+            return Ok(Self::Parquet);
+        }
+        if bytes.starts_with(ZIP_MAGIC) || bytes.starts_with(EMPTY_ZIP_MAGIC) {
+            let names = zip_entry_names(bytes)?;
+            return Ok(if zip_names_are_zarr(names.iter().map(String::as_str)) {
+                Self::Dp3Zarr
+            } else {
+                Self::Npz
+            });
+        }
+        Err(EpisodeErrorKind::Archive(
+            "not a format UMR Studio reads: expected an episode NPZ, a DP3 zarr (a directory or a zip of one), or HDF5/Parquet".into(),
+        ))
+    }
+
+    /// What it is called in messages.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Npz => "UMR episode NPZ",
+            Self::Dp3Zarr => "DP3 zarr",
+            Self::Hdf5 => "HDF5",
+            Self::Parquet => "Parquet",
+        }
+    }
+}
+
+fn zip_entry_names(bytes: &[u8]) -> Result<Vec<String>, EpisodeErrorKind> {
+    let archive = zip::ZipArchive::new(std::io::Cursor::new(bytes))
+        .map_err(|e| EpisodeErrorKind::Archive(e.to_string()))?;
+    archive
+        .file_names()
+        .map(|n| {
+            n.map(std::borrow::Cow::into_owned)
+                .map_err(|e| EpisodeErrorKind::Archive(e.to_string()))
+        })
+        .collect()
+}
+
+/// One imported episode, named for messages and outputs.
+#[derive(Debug)]
+pub struct Imported {
+    /// The episode's index in its dataset (0 for a single-episode file).
+    pub index: usize,
+    /// The number of episodes in the dataset.
+    pub of: usize,
+    /// The episode.
+    pub episode: Episode,
+}
+
+/// The episodes of the file or directory at `path`, as `options` say.
+pub fn read_episodes(path: &Path, options: &ImportOptions) -> Result<Vec<Imported>, EpisodeError> {
+    let name = path.display().to_string();
+    if path.is_dir() {
+        if !dir_is_zarr(path) {
+            return Err(EpisodeError::new(
+                name,
+                EpisodeErrorKind::Archive(
+                    "a directory that is not a zarr v2 group (no `.zgroup`)".into(),
+                ),
+            ));
+        }
+        return read_dp3(&name, ZarrStore::Dir(path.to_path_buf()), options);
+    }
+    let bytes = read_bytes(path)?;
+    read_episodes_bytes(&name, &bytes, options)
+}
+
+/// The episodes of a file's bytes (the browser's upload); `name` is used in errors.
+pub fn read_episodes_bytes(
+    name: &str,
+    bytes: &[u8],
+    options: &ImportOptions,
+) -> Result<Vec<Imported>, EpisodeError> {
+    let format = Format::of_bytes(bytes).map_err(|kind| EpisodeError::new(name, kind))?;
+    match format {
+        Format::Npz => {
+            if options.episode.is_some_and(|k| k > 0) {
+                return Err(EpisodeError::new(
+                    name,
+                    EpisodeErrorKind::Archive("an episode NPZ holds one episode (0)".into()),
+                ));
+            }
+            let episode = decode_episode_with(bytes, &options.hand)
+                .map_err(|kind| EpisodeError::new(name, kind))?;
+            Ok(vec![Imported {
+                index: 0,
+                of: 1,
+                episode,
+            }])
+        }
+        Format::Dp3Zarr => {
+            let store = ZarrStore::zip(bytes).map_err(|kind| EpisodeError::new(name, kind))?;
+            read_dp3(name, store, options)
+        }
+        Format::Hdf5 | Format::Parquet => Err(EpisodeError::new(
+            name,
+            EpisodeErrorKind::Archive(format!(
+                "{} files (robomimic, LIBERO, LeRobot) are not read yet; DP3 zarr and episode NPZ are",
+                format.name()
+            )),
+        )),
+    }
+}
+
+/// The first episode (or `options.episode`) of the file or directory at `path`: what the
+/// viewer opens.
+pub fn read_episode(path: &Path, options: &ImportOptions) -> Result<Episode, EpisodeError> {
+    let options = ImportOptions {
+        episode: Some(options.episode.unwrap_or(0)),
+        ..options.clone()
+    };
+    read_episodes(path, &options).map(|mut all| all.remove(0).episode)
+}
+
+fn read_dp3(
+    name: &str,
+    store: ZarrStore<'_>,
+    options: &ImportOptions,
+) -> Result<Vec<Imported>, EpisodeError> {
+    let buffer = dp3::Dp3Buffer::open(store).map_err(|kind| EpisodeError::new(name, kind))?;
+    let of = buffer.episodes();
+    let indices: Vec<usize> = match options.episode {
+        Some(k) => vec![k],
+        None => (0..of).collect(),
+    };
+    indices
+        .into_iter()
+        .map(|index| {
+            buffer
+                .episode(index, options)
+                .map(|episode| Imported { index, of, episode })
+                .map_err(|kind| EpisodeError::new(format!("{name}, episode {index}"), kind))
+        })
+        .collect()
+}
+
+/// `world_from_ee` and the gripper of `frames` frames from the state and action arrays
+/// (`(key, rows)`), through the declared layouts: the pose from the state layout, the gripper
+/// from whichever layout declares one.
+pub(crate) fn poses_and_gripper(
+    frames: usize,
+    state: (&str, Option<&NpyArray>),
+    action: (&str, Option<&NpyArray>),
+    options: &ImportOptions,
+) -> Result<(Vec<Matrix4<f64>>, Vec<f64>), EpisodeErrorKind> {
+    let layout_error = |key: &str, message: String| EpisodeErrorKind::BadArray {
+        key: key.into(),
+        message,
+    };
+    let Some(state_layout) = &options.state_layout else {
+        let columns = state
+            .1
+            .map_or("no state".to_owned(), |a| format!("{:?}", a.shape));
+        return Err(layout_error(
+            state.0,
+            format!(
+                "the state's layout is not declared (rows {columns}); give --state-layout, e.g. pos3,quat_xyzw4,gripper1 (see docs/importers.md)"
+            ),
+        ));
+    };
+    if !state_layout.has_pose() {
+        return Err(layout_error(
+            state.0,
+            format!("layout `{state_layout}` declares no end-effector position (`pos3`)"),
+        ));
+    }
+    let checked = |(key, array): (&str, Option<&NpyArray>),
+                   layout: &StateLayout|
+     -> Result<Vec<f64>, EpisodeErrorKind> {
+        let array = array
+            .ok_or_else(|| layout_error(key, format!("missing, but layout `{layout}` reads it")))?;
+        let (columns, values) = dp3::rows_f64(key, array)?;
+        layout
+            .check_fits(columns)
+            .map_err(|e| layout_error(key, e.to_string()))?;
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(EpisodeErrorKind::NonFinite {
+                key: key.into(),
+                frame: i / columns.max(1),
+                value: values[i],
+            });
+        }
+        Ok(values)
+    };
+    let state_rows = checked(state, state_layout)?;
+    let width = state_layout.width();
+    let mut poses = Vec::with_capacity(frames);
+    for (frame, row) in state_rows.chunks_exact(width).enumerate() {
+        match state_layout.world_from_ee(row) {
+            Some(Ok(pose)) => poses.push(pose),
+            Some(Err(message)) => return Err(EpisodeErrorKind::BadPose { frame, message }),
+            None => {
+                return Err(layout_error(
+                    state.0,
+                    format!("layout `{state_layout}` declares no position"),
+                ));
+            }
+        }
+    }
+    let gripper = match (state_layout.has_gripper(), &options.action_layout) {
+        (true, Some(action_layout)) if action_layout.has_gripper() => {
+            return Err(layout_error(
+                action.0,
+                format!(
+                    "both layouts declare a gripper (`{state_layout}` and `{action_layout}`); declare it once"
+                ),
+            ));
+        }
+        (true, _) => state_rows
+            .chunks_exact(width)
+            .filter_map(|row| state_layout.gripper(row))
+            .collect(),
+        (false, Some(action_layout)) if action_layout.has_gripper() => {
+            let rows = checked(action, action_layout)?;
+            rows.chunks_exact(action_layout.width())
+                .filter_map(|row| action_layout.gripper(row))
+                .collect()
+        }
+        (false, _) => {
+            return Err(layout_error(
+                state.0,
+                format!(
+                    "no gripper: layout `{state_layout}` declares none; add gripper1 or gripper_pm1 to --state-layout, or give --action-layout (e.g. skip6,gripper_pm1)"
+                ),
+            ));
+        }
+    };
+    Ok((poses, gripper))
+}
