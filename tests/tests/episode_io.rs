@@ -694,11 +694,16 @@ fn every_bad_input_is_an_error_naming_file_key_and_frame() {
             .read(),
         &["gripper", "frame 1"],
     );
+    // A trajectory-only episode (N = 0) cannot carry colours for points it does not have.
     assert_error(
         Entries::valid()
             .set("points", npy_bytes("<f4", false, &[T, 0, 3], &[]))
+            .set(
+                "colors",
+                npy_bytes("|u1", false, &[T, N, 3], &[7u8; T * N * 3]),
+            )
             .read(),
-        &["points", "empty"],
+        &["colors"],
     );
     assert_error(
         Entries::valid()
@@ -908,4 +913,37 @@ proptest! {
         let bytes = write_npz_bytes(&episode, Compression::Deflated).unwrap();
         prop_assert_eq!(read_npz_bytes(FILE, &bytes).unwrap(), episode);
     }
+}
+
+#[test]
+fn a_trajectory_only_episode_reads_writes_back_and_is_framed_by_its_path() {
+    let episode = Entries::valid()
+        .set("points", npy_bytes("<f4", false, &[T, 0, 3], &[]))
+        .read()
+        .unwrap();
+    assert_eq!((episode.frames(), episode.points_per_frame()), (T, 0));
+    assert!(episode.frame_points(1).is_empty());
+    let path: Vec<[f64; 3]> = episode
+        .world_from_ee()
+        .iter()
+        .map(|p| p.translation.vector.into())
+        .collect();
+    let (lo, hi) = episode.bounds();
+    for axis in 0..3 {
+        let values = path.iter().map(|p| p[axis]);
+        let (min, max) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+        assert!((f64::from(lo[axis]) - min).abs() < 1e-6, "axis {axis}");
+        assert!((f64::from(hi[axis]) - max).abs() < 1e-6, "axis {axis}");
+    }
+    let bytes = write_npz_bytes(&episode, Compression::Stored).unwrap();
+    assert_eq!(read_npz_bytes(FILE, &bytes).unwrap(), episode);
+    // Points without poses to count the frames are still an error.
+    assert_error(
+        Entries::valid()
+            .set("points", npy_bytes("<f4", false, &[0, 0, 3], &[]))
+            .read(),
+        &["points", "no frames"],
+    );
 }

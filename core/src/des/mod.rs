@@ -59,8 +59,8 @@ pub enum DesError {
     /// A setting outside its range.
     #[error(transparent)]
     Config(#[from] ConfigError),
-    /// The episode has no frame or no point.
-    #[error("the episode has no points")]
+    /// The episode has no frame or no point (a trajectory-only episode).
+    #[error("the episode has no points (a trajectory-only episode): DES needs point clouds")]
     Empty,
     /// Neither a `labels` nor a `foreground` layer.
     #[error(

@@ -88,7 +88,17 @@ impl Episode {
             timestamps_s,
         } = validate(&mut parts)?;
         parts.timestamps_s = Some(timestamps_s);
-        let bounds = bounding_box(&parts.points);
+        let bounds = if parts.points.is_empty() {
+            // A trajectory-only episode: the end-effector path frames it.
+            #[allow(clippy::cast_possible_truncation)]
+            let path: Vec<[f32; 3]> = world_from_ee
+                .iter()
+                .map(|p| p.translation.vector.map(|v| v as f32).into())
+                .collect();
+            bounding_box(&path)
+        } else {
+            bounding_box(&parts.points)
+        };
         Ok(Self {
             parts,
             world_from_ee,
@@ -102,7 +112,8 @@ impl Episode {
         self.world_from_ee.len()
     }
 
-    /// Number of points per frame N.
+    /// Number of points per frame N; 0 for a trajectory-only episode (a dataset without
+    /// clouds: its frames are its poses).
     #[must_use]
     pub fn points_per_frame(&self) -> usize {
         self.parts.points_per_frame
@@ -121,7 +132,8 @@ impl Episode {
         self.parts.points.get(t * n..(t + 1) * n).unwrap_or(&[])
     }
 
-    /// Axis-aligned bounds `(min, max)` of all points of all frames (m), computed once.
+    /// Axis-aligned bounds `(min, max)` of all points of all frames (m), computed once; of the
+    /// end-effector path for a trajectory-only episode (no points).
     #[must_use]
     pub fn bounds(&self) -> ([f32; 3], [f32; 3]) {
         self.bounds

@@ -1,4 +1,5 @@
-//! The invariants of an episode, checked once when it is built: the same N in every frame,
+//! The invariants of an episode, checked once when it is built: the same N in every frame
+//! (N = 0 for a trajectory-only episode, whose frames are its poses),
 //! finite points, colours of the right count, one rigid `world_from_ee` per frame (bottom row
 //! exactly `[0, 0, 0, 1]`, no reflection, rotation drift `max |RᵀR − I|` at most
 //! [`MAX_ROTATION_DRIFT`], re-orthonormalised by polar decomposition above
@@ -144,15 +145,17 @@ pub(super) struct Validated {
 /// its key and frame; poses with tiny rotation drift are re-orthonormalised in place.
 pub(super) fn validate(parts: &mut EpisodeParts) -> Result<Validated, EpisodeErrorKind> {
     let n = parts.points_per_frame;
-    if n == 0 {
-        return Err(EpisodeErrorKind::Empty(
-            "point clouds are empty (0 points per frame)",
-        ));
+    // A trajectory-only episode (N = 0: a dataset without clouds) has its frames in `ee_pose`.
+    if n == 0 && !parts.points.is_empty() {
+        return Err(EpisodeErrorKind::BadArray {
+            key: "points".into(),
+            message: format!("{} points for 0 points per frame", parts.points.len()),
+        });
     }
-    if parts.points.is_empty() {
+    if n == 0 && parts.ee_pose.is_empty() || n > 0 && parts.points.is_empty() {
         return Err(EpisodeErrorKind::Empty("the episode has no frames"));
     }
-    if !parts.points.len().is_multiple_of(n) {
+    if n > 0 && !parts.points.len().is_multiple_of(n) {
         return Err(EpisodeErrorKind::BadArray {
             key: "points".into(),
             message: format!(
@@ -161,7 +164,11 @@ pub(super) fn validate(parts: &mut EpisodeParts) -> Result<Validated, EpisodeErr
             ),
         });
     }
-    let t = parts.points.len() / n;
+    let t = parts
+        .points
+        .len()
+        .checked_div(n)
+        .unwrap_or(parts.ee_pose.len());
     if let Some(i) = parts
         .points
         .iter()

@@ -311,6 +311,30 @@ mod tests {
     }
 
     #[test]
+    fn mutated_chunks_are_errors_or_bytes_never_panics() {
+        let data: Vec<u8> = (0..20_000u32).flat_map(|i| (i / 7).to_le_bytes()).collect();
+        let mut chunk = raw_chunk(&data, 4, 8192, true);
+        // Compress the streams of the first block with LZ4 to exercise the codec too.
+        let first = lz4_flex::block::compress(&data[..64]);
+        chunk.extend_from_slice(&first);
+        let mut state = 17u64;
+        for trial in 0..2000 {
+            let mut mutated = chunk.clone();
+            for _ in 0..=trial % 5 {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1);
+                let at = usize::try_from(state >> 33).unwrap() % mutated.len();
+                mutated[at] ^= 1 << (state % 8);
+            }
+            if trial % 4 == 0 {
+                mutated.truncate(usize::try_from(state >> 40).unwrap() % mutated.len());
+            }
+            let _ = decode(&mutated);
+        }
+    }
+
+    #[test]
     fn unsupported_codecs_and_filters_are_refused_by_name() {
         let data = vec![0u8; 512];
         let mut blosclz = raw_chunk(&data, 4, 512, false);

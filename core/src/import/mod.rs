@@ -3,7 +3,8 @@
 //! [`Format::of_bytes`] tells a file's format by its content, never its name (a directory with
 //! a `.zgroup` is a zarr group):
 //! our NPZ (a zip of `.npy`), a DP3 / `DemoGen` zarr v2 replay buffer ([`dp3`]; a directory, or
-//! a zip of one), HDF5 and Parquet (recognised so that the error can say they are not read yet).
+//! a zip of one), a robomimic or LIBERO HDF5 file ([`robomimic`]; trajectory-only episodes), and
+//! Parquet (recognised so that the error can say `LeRobot` is not read yet).
 //! A dataset holds many episodes; [`read_episodes`] reads one (`episode`) or all.
 //!
 //! Datasets store the robot's state, not always a pose: the end-effector pose and the gripper
@@ -12,6 +13,7 @@
 
 pub mod blosc;
 pub mod dp3;
+pub mod robomimic;
 pub mod state_layout;
 pub mod zarr;
 
@@ -47,7 +49,7 @@ pub enum Format {
     Npz,
     /// A DP3 / `DemoGen` zarr v2 replay buffer (directory or zip).
     Dp3Zarr,
-    /// HDF5 (robomimic, LIBERO): recognised, not read yet.
+    /// robomimic / LIBERO HDF5.
     Hdf5,
     /// Parquet (`LeRobot`): recognised, not read yet.
     Parquet,
@@ -86,7 +88,7 @@ impl Format {
         match self {
             Self::Npz => "UMR episode NPZ",
             Self::Dp3Zarr => "DP3 zarr",
-            Self::Hdf5 => "HDF5",
+            Self::Hdf5 => "robomimic/LIBERO HDF5",
             Self::Parquet => "Parquet",
         }
     }
@@ -160,12 +162,12 @@ pub fn read_episodes_bytes(
             let store = ZarrStore::zip(bytes).map_err(|kind| EpisodeError::new(name, kind))?;
             read_dp3(name, store, options)
         }
-        Format::Hdf5 | Format::Parquet => Err(EpisodeError::new(
+        Format::Hdf5 => robomimic::read(name, bytes.to_vec(), options),
+        Format::Parquet => Err(EpisodeError::new(
             name,
-            EpisodeErrorKind::Archive(format!(
-                "{} files (robomimic, LIBERO, LeRobot) are not read yet; DP3 zarr and episode NPZ are",
-                format.name()
-            )),
+            EpisodeErrorKind::Archive(
+                "a Parquet file: LeRobot datasets are not read yet (episode NPZ, DP3 zarr and robomimic/LIBERO HDF5 are)".into(),
+            ),
         )),
     }
 }

@@ -17,6 +17,9 @@ use crate::episode::npy::{ArrayData, NpyArray, NpyHeader, decode_npy_data};
 use crate::episode::npz::read_npz_entries;
 use crate::error::EpisodeErrorKind;
 
+/// The largest array (and chunk) read, 16 GiB: a corrupt shape allocates nothing.
+const MAX_ARRAY_BYTES: u64 = 1 << 34;
+
 fn bad(key: &str, message: impl Into<String>) -> EpisodeErrorKind {
     EpisodeErrorKind::BadArray {
         key: key.into(),
@@ -266,7 +269,30 @@ impl ZarrMeta {
             }
             shape[0] = rows.len();
         }
-        let total: usize = shape.iter().product();
+        let total = shape
+            .iter()
+            .chain(std::iter::once(&item))
+            .try_fold(1usize, |acc, d| acc.checked_mul(*d))
+            .filter(|bytes| u64::try_from(*bytes).is_ok_and(|b| b <= MAX_ARRAY_BYTES))
+            .ok_or_else(|| {
+                bad(
+                    &self.path,
+                    format!("shape {shape:?} of {} is larger than 16 GiB", self.dtype),
+                )
+            })?
+            / item.max(1);
+        let chunk_bytes = self
+            .chunks
+            .iter()
+            .chain(std::iter::once(&item))
+            .try_fold(1usize, |acc, d| acc.checked_mul(*d))
+            .filter(|bytes| u64::try_from(*bytes).is_ok_and(|b| b <= MAX_ARRAY_BYTES))
+            .ok_or_else(|| {
+                bad(
+                    &self.path,
+                    format!("chunks {:?} are too large", self.chunks),
+                )
+            })?;
         let mut out = vec![0u8; total * item];
         if let Some(fill) = self.fill.filter(|f| *f != 0.0) {
             let one = self.fill_bytes(fill);
@@ -274,7 +300,6 @@ impl ZarrMeta {
                 .for_each(|e| e.copy_from_slice(&one));
         }
         let grid = self.grid();
-        let chunk_elements: usize = self.chunks.iter().product();
         let (first, last) = if rank == 0 {
             (0, 1)
         } else {
@@ -288,7 +313,7 @@ impl ZarrMeta {
             if rank == 0 || (first..last).contains(&index[0]) {
                 let key = self.chunk_key(&index);
                 if let Some(raw) = store.get(&key)? {
-                    let data = self.decode_chunk(&key, &raw, chunk_elements * item)?;
+                    let data = self.decode_chunk(&key, &raw, chunk_bytes)?;
                     self.copy_chunk(&index, &data, &rows, &shape, &mut out);
                 }
             }
@@ -342,6 +367,17 @@ impl ZarrMeta {
         expected: usize,
     ) -> Result<Cow<'b, [u8]>, EpisodeErrorKind> {
         let data = if self.blosc {
+            // The header's size first, so that a corrupt one allocates nothing.
+            let declared = blosc::decoded_len(raw).map_err(|e| bad(key, format!("chunk: {e}")))?;
+            if declared != expected {
+                return Err(bad(
+                    key,
+                    format!(
+                        "chunk declares {declared} bytes, its shape {:?} of {} needs {expected}",
+                        self.chunks, self.dtype
+                    ),
+                ));
+            }
             Cow::Owned(blosc::decode(raw).map_err(|e| bad(key, format!("chunk: {e}")))?)
         } else {
             Cow::Borrowed(raw)

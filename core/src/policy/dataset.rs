@@ -21,6 +21,11 @@ pub enum DatasetError {
         /// Values given.
         found: usize,
     },
+    /// A trajectory-only episode: no cloud to observe.
+    #[error(
+        "the episode has no points (a trajectory-only episode): the policy observes point clouds"
+    )]
+    NoPoints,
     /// The poses do not make chunks.
     #[error(transparent)]
     Geometry(#[from] GeometryError),
@@ -40,6 +45,9 @@ pub fn episode_samples(
     seed: u64,
 ) -> Result<Vec<TrainingSample>, DatasetError> {
     let n = episode.points_per_frame();
+    if n == 0 {
+        return Err(DatasetError::NoPoints);
+    }
     if foreground.len() != episode.frames() * n {
         return Err(DatasetError::ForegroundLength {
             expected: episode.frames() * n,

@@ -89,13 +89,18 @@ impl<P: Deref<Target = Policy>> Inference<P> {
     /// Start predicting for `observation`: `PriorSeg`, the encoders, and the prior from `seed`.
     ///
     /// # Errors
-    /// candle's.
+    /// candle's; a message for an observation without points.
     pub fn new(
         policy: P,
         stats: [Normalization; 2],
         observation: Observation,
         seed: u64,
     ) -> Result<Self> {
+        if observation.cloud_len() == 0 {
+            return Err(candle_core::Error::Msg(
+                "the observation has no points (a trajectory-only episode, or an empty cloud): the policy observes point clouds".into(),
+            ));
+        }
         let device = Device::Cpu;
         let config = policy.config().clone();
         let mut sampler = Sampler::new(seed);

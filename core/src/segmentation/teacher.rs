@@ -27,6 +27,11 @@ pub enum SegmentationError {
         /// Frames in all.
         total: usize,
     },
+    /// A trajectory-only episode: there is nothing to segment.
+    #[error(
+        "the episode has no points (a trajectory-only episode): segmentation needs point clouds"
+    )]
+    NoPoints,
     /// The result could not be added to the episode.
     #[error("cannot add the segmentation layers: {0}")]
     Layer(#[from] EpisodeErrorKind),
@@ -146,9 +151,13 @@ impl TeacherRun {
     /// Express the clouds in their end-effector frames and build the trees.
     ///
     /// # Errors
-    /// [`SegmentationError::Config`] for a setting outside its range.
+    /// [`SegmentationError::Config`] for a setting outside its range,
+    /// [`SegmentationError::NoPoints`] for a trajectory-only episode.
     pub fn new(episode: Arc<Episode>, config: TeacherConfig) -> Result<Self, SegmentationError> {
         config.validate()?;
+        if episode.points_per_frame() == 0 {
+            return Err(SegmentationError::NoPoints);
+        }
         let clouds = EgoClouds::new(&episode);
         Ok(Self {
             g: Vec::with_capacity(episode.frames() * episode.points_per_frame()),

@@ -392,11 +392,7 @@ pub fn decode_episode_with(bytes: &[u8], hand: &HandOptions) -> Result<Episode, 
     if t == 0 {
         return Err(EpisodeErrorKind::Empty("the episode has no frames (T = 0)"));
     }
-    if n == 0 {
-        return Err(EpisodeErrorKind::Empty(
-            "point clouds are empty (N = 0 points per frame)",
-        ));
-    }
+    // N = 0: a trajectory-only episode (`points` of shape (T, 0, 3)), shown as a path.
     let Motion {
         ee_pose,
         gripper,
