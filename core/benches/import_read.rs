@@ -1,7 +1,8 @@
-//! Importing DP3 replay buffers: every episode of the zarr stores named in `UMR_BENCH_DP3`
-//! (paths separated by `:`) read into validated episodes, with the layouts the fixture writer
-//! declares (`tests/python/dp3_fixture.py`). `bench/import_vs_zarr.sh` writes a realistic buffer
-//! and runs this next to zarr reading the same arrays.
+//! Importing datasets: every episode of the DP3 zarr stores named in `UMR_BENCH_DP3` (paths
+//! separated by `:`, with the layouts the fixture writer declares, `tests/python/dp3_fixture.py`)
+//! and of the robomimic HDF5 files in `UMR_BENCH_HDF5`, read into validated episodes.
+//! `bench/import_vs_python.sh` writes realistic files and runs this next to zarr and h5py
+//! reading the same arrays.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -10,10 +11,14 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use umr_core::import::{ImportOptions, read_episodes};
 
 fn bench_import(c: &mut Criterion) {
-    let Some(paths) = std::env::var_os("UMR_BENCH_DP3") else {
-        eprintln!("import_read: set UMR_BENCH_DP3 (bench/import_vs_zarr.sh does)");
+    let dp3 = std::env::var_os("UMR_BENCH_DP3").unwrap_or_default();
+    let hdf5 = std::env::var_os("UMR_BENCH_HDF5").unwrap_or_default();
+    if dp3.is_empty() && hdf5.is_empty() {
+        eprintln!(
+            "import_read: set UMR_BENCH_DP3 or UMR_BENCH_HDF5 (bench/import_vs_python.sh does)"
+        );
         return;
-    };
+    }
     let (Ok(state_layout), Ok(action_layout)) =
         ("skip7,pos3,quat_xyzw4".parse(), "skip6,gripper_pm1".parse())
     else {
@@ -29,7 +34,11 @@ fn bench_import(c: &mut Criterion) {
     group
         .sample_size(10)
         .measurement_time(Duration::from_secs(10));
-    for path in std::env::split_paths(&paths) {
+    let paths = std::env::split_paths(&dp3)
+        .map(|p| (p, options.clone()))
+        .chain(std::env::split_paths(&hdf5).map(|p| (p, ImportOptions::default())))
+        .filter(|(p, _)| !p.as_os_str().is_empty());
+    for (path, options) in paths {
         let points = match read_episodes(&path, &options) {
             Ok(all) => all.iter().map(|i| i.episode.points().len() as u64).sum(),
             Err(error) => {

@@ -13,8 +13,9 @@ use crate::commands::convert::ConvertOptions;
 /// Arguments of `umr convert`.
 #[derive(Debug, Args)]
 pub struct ConvertArgs {
-    /// Input: an episode NPZ, or a dataset — a DP3 / `DemoGen` zarr (a directory, or a zip of
-    /// one); the format is told by content.
+    /// Input: an episode NPZ, or a dataset — a DP3 / `DemoGen` zarr or a `LeRobot` v3 dataset (a
+    /// directory, or a zip of one), a robomimic / LIBERO HDF5 file; the format is told by
+    /// content.
     pub input: PathBuf,
     /// Output NPZ; a directory for every episode of a dataset (`episode_000.npz` …).
     pub output: PathBuf,

@@ -86,7 +86,8 @@ pub enum Command {
 /// Arguments of `umr view`.
 #[derive(Debug, Args)]
 pub struct ViewArgs {
-    /// Episode NPZ, or a dataset (a DP3 zarr directory or zip; see `umr convert`).
+    /// Episode NPZ, or a dataset (DP3 zarr, robomimic / LIBERO HDF5, `LeRobot` v3; see
+    /// `umr convert`).
     pub file: Option<PathBuf>,
     /// Datasets: the episode to open (0-based; default 0).
     #[arg(long)]

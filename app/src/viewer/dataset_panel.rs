@@ -1,4 +1,5 @@
-//! The dataset panel: open a dataset of another format (a DP3 zarr, [`umr_core::import`]) with
+//! The dataset panel: open a dataset of another format (DP3 zarr, robomimic / LIBERO HDF5,
+//! `LeRobot` v3: [`umr_core::import`]) with
 //! the episode and the declared state and action layouts the file cannot tell by itself, and
 //! open the last file again with them. The same settings as `umr view --episode
 //! --state-layout --action-layout`, for the page, which has no command line.
@@ -74,7 +75,7 @@ impl DatasetPanel {
                     Some(OpenedSource::Bytes { name, .. }) => name.clone(),
                     None => String::new(),
                 };
-                ui.label("DP3 / DemoGen zarr: which episode, and what the state and action columns hold (docs/importers.md).");
+                ui.label("Datasets (DP3 zarr, robomimic/LIBERO HDF5, LeRobot v3): which episode, and what the state and action columns hold (docs/importers.md).");
                 ui.horizontal(|ui| {
                     ui.label("episode");
                     ui.add(egui::DragValue::new(&mut self.episode).range(0..=1_000_000));

@@ -11,7 +11,8 @@
 //! are kept in the episode as entries of the same names.
 
 use super::ImportOptions;
-use super::zarr::{ZarrMeta, ZarrStore, float_rows};
+use super::store::KeyStore;
+use super::zarr::{ZarrMeta, float_rows};
 use crate::episode::npy::{ArrayData, NpyArray, write_npy};
 use crate::episode::{Episode, EpisodeParts};
 use crate::error::EpisodeErrorKind;
@@ -35,7 +36,7 @@ fn bad(key: &str, message: impl Into<String>) -> EpisodeErrorKind {
 /// A DP3 replay buffer opened: its episode boundaries and array metadata.
 #[derive(Debug)]
 pub struct Dp3Buffer<'a> {
-    store: ZarrStore<'a>,
+    store: KeyStore<'a>,
     ends: Vec<usize>,
     cloud: ZarrMeta,
     state: Option<ZarrMeta>,
@@ -44,7 +45,7 @@ pub struct Dp3Buffer<'a> {
 
 impl<'a> Dp3Buffer<'a> {
     /// Open the buffer in `store` and check that its arrays agree on the row count.
-    pub fn open(store: ZarrStore<'a>) -> Result<Self, EpisodeErrorKind> {
+    pub fn open(store: KeyStore<'a>) -> Result<Self, EpisodeErrorKind> {
         let cloud = ZarrMeta::open(&store, POINT_CLOUD)?;
         if cloud.shape.len() != 3 || !matches!(cloud.shape[2], 3 | 6) {
             return Err(bad(

@@ -4,7 +4,8 @@
 //! a `.zgroup` is a zarr group):
 //! our NPZ (a zip of `.npy`), a DP3 / `DemoGen` zarr v2 replay buffer ([`dp3`]; a directory, or
 //! a zip of one), a robomimic or LIBERO HDF5 file ([`robomimic`]; trajectory-only episodes), and
-//! Parquet (recognised so that the error can say `LeRobot` is not read yet).
+//! a `LeRobot` v3 dataset ([`lerobot`]; a directory with `meta/info.json`, or a zip of one;
+//! trajectory-only).
 //! A dataset holds many episodes; [`read_episodes`] reads one (`episode`) or all.
 //!
 //! Datasets store the robot's state, not always a pose: the end-effector pose and the gripper
@@ -13,8 +14,10 @@
 
 pub mod blosc;
 pub mod dp3;
+pub mod lerobot;
 pub mod robomimic;
 pub mod state_layout;
+pub mod store;
 pub mod zarr;
 
 use std::path::Path;
@@ -27,7 +30,8 @@ use crate::episode::{Episode, npy::NpyArray};
 use crate::error::{EpisodeError, EpisodeErrorKind};
 use crate::fs::read_bytes;
 pub use state_layout::{LayoutError, StateLayout};
-use zarr::{ZarrStore, dir_is_zarr, zip_names_are_zarr};
+use store::KeyStore;
+use zarr::{ZARR_MARKERS, dir_is_zarr, zip_names_are_zarr};
 
 /// How datasets are read into episodes.
 #[derive(Debug, Clone, Default)]
@@ -51,7 +55,9 @@ pub enum Format {
     Dp3Zarr,
     /// robomimic / LIBERO HDF5.
     Hdf5,
-    /// Parquet (`LeRobot`): recognised, not read yet.
+    /// A `LeRobot` v3 dataset (a directory with `meta/info.json`, or a zip of one).
+    LeRobot,
+    /// A lone Parquet file: recognised, to say that the dataset's directory is what opens.
     Parquet,
 }
 
@@ -71,11 +77,18 @@ impl Format {
         }
         if bytes.starts_with(ZIP_MAGIC) || bytes.starts_with(EMPTY_ZIP_MAGIC) {
             let names = zip_entry_names(bytes)?;
-            return Ok(if zip_names_are_zarr(names.iter().map(String::as_str)) {
-                Self::Dp3Zarr
-            } else {
-                Self::Npz
-            });
+            return Ok(
+                if names
+                    .iter()
+                    .any(|n| n == lerobot::INFO || n.ends_with(&format!("/{}", lerobot::INFO)))
+                {
+                    Self::LeRobot
+                } else if zip_names_are_zarr(names.iter().map(String::as_str)) {
+                    Self::Dp3Zarr
+                } else {
+                    Self::Npz
+                },
+            );
         }
         Err(EpisodeErrorKind::Archive(
             "not a format UMR Studio reads: expected an episode NPZ, a DP3 zarr (a directory or a zip of one), or HDF5/Parquet".into(),
@@ -89,6 +102,7 @@ impl Format {
             Self::Npz => "UMR episode NPZ",
             Self::Dp3Zarr => "DP3 zarr",
             Self::Hdf5 => "robomimic/LIBERO HDF5",
+            Self::LeRobot => "LeRobot v3",
             Self::Parquet => "Parquet",
         }
     }
@@ -121,15 +135,19 @@ pub struct Imported {
 pub fn read_episodes(path: &Path, options: &ImportOptions) -> Result<Vec<Imported>, EpisodeError> {
     let name = path.display().to_string();
     if path.is_dir() {
+        let store = KeyStore::Dir(path.to_path_buf());
+        if store.contains(lerobot::INFO) {
+            return lerobot::read(&name, &store, options);
+        }
         if !dir_is_zarr(path) {
             return Err(EpisodeError::new(
                 name,
                 EpisodeErrorKind::Archive(
-                    "a directory that is not a zarr v2 group (no `.zgroup`)".into(),
+                    "a directory that is neither a zarr v2 group (no `.zgroup`) nor a LeRobot dataset (no `meta/info.json`)".into(),
                 ),
             ));
         }
-        return read_dp3(&name, ZarrStore::Dir(path.to_path_buf()), options);
+        return read_dp3(&name, store, options);
     }
     let bytes = read_bytes(path)?;
     read_episodes_bytes(&name, &bytes, options)
@@ -159,14 +177,19 @@ pub fn read_episodes_bytes(
             }])
         }
         Format::Dp3Zarr => {
-            let store = ZarrStore::zip(bytes).map_err(|kind| EpisodeError::new(name, kind))?;
+            let store = KeyStore::zip(bytes, &ZARR_MARKERS).map_err(|kind| EpisodeError::new(name, kind))?;
             read_dp3(name, store, options)
         }
         Format::Hdf5 => robomimic::read(name, bytes.to_vec(), options),
+        Format::LeRobot => {
+            let store = KeyStore::zip(bytes, &[lerobot::INFO])
+                .map_err(|kind| EpisodeError::new(name, kind))?;
+            lerobot::read(name, &store, options)
+        }
         Format::Parquet => Err(EpisodeError::new(
             name,
             EpisodeErrorKind::Archive(
-                "a Parquet file: LeRobot datasets are not read yet (episode NPZ, DP3 zarr and robomimic/LIBERO HDF5 are)".into(),
+                "a lone Parquet file: open the LeRobot dataset's directory (the one with meta/info.json), or a zip of it".into(),
             ),
         )),
     }
@@ -184,7 +207,7 @@ pub fn read_episode(path: &Path, options: &ImportOptions) -> Result<Episode, Epi
 
 fn read_dp3(
     name: &str,
-    store: ZarrStore<'_>,
+    store: KeyStore<'_>,
     options: &ImportOptions,
 ) -> Result<Vec<Imported>, EpisodeError> {
     let buffer = dp3::Dp3Buffer::open(store).map_err(|kind| EpisodeError::new(name, kind))?;

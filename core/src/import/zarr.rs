@@ -7,14 +7,13 @@
 //! and filters are refused by name.
 
 use std::borrow::Cow;
-use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde_json::Value;
 
 use super::blosc;
+use super::store::KeyStore;
 use crate::episode::npy::{ArrayData, NpyArray, NpyHeader, decode_npy_data};
-use crate::episode::npz::read_npz_entries;
 use crate::error::EpisodeErrorKind;
 
 /// The largest array (and chunk) read, 16 GiB: a corrupt shape allocates nothing.
@@ -27,79 +26,14 @@ fn bad(key: &str, message: impl Into<String>) -> EpisodeErrorKind {
     }
 }
 
-/// Where a zarr group's keys live.
-#[derive(Debug)]
-pub enum ZarrStore<'a> {
-    /// A directory on disk (native only).
-    Dir(PathBuf),
-    /// The entries of a zip archive, with any leading folder of the group stripped.
-    Zip(HashMap<String, Cow<'a, [u8]>>),
-}
-
 /// Whether a zip archive's entry names are a zarr group's (a `.zgroup` or `.zarray` anywhere).
 #[must_use]
 pub fn zip_names_are_zarr<'n>(mut names: impl Iterator<Item = &'n str>) -> bool {
     names.any(|n| n.ends_with(".zgroup") || n.ends_with(".zarray"))
 }
 
-impl<'a> ZarrStore<'a> {
-    /// A zarr group in the zip archive `bytes`. The group may sit in a folder of the archive
-    /// (a zipped `episode.zarr/`): the shallowest `.zgroup` gives the prefix stripped from
-    /// every key.
-    pub fn zip(bytes: &'a [u8]) -> Result<Self, EpisodeErrorKind> {
-        let entries = read_npz_entries(bytes)?;
-        let prefix = entries
-            .iter()
-            .filter_map(|(name, _)| {
-                name.strip_suffix(".zgroup")
-                    .or_else(|| name.strip_suffix(".zarray"))
-            })
-            .min_by_key(|prefix| prefix.matches('/').count())
-            .ok_or_else(|| {
-                EpisodeErrorKind::Archive("no `.zgroup` or `.zarray`: not a zarr store".into())
-            })?
-            .to_owned();
-        // An array at the root has `.zarray` beside its chunks; a group's arrays are below.
-        Ok(Self::Zip(
-            entries
-                .into_iter()
-                .filter_map(|(name, data)| {
-                    name.strip_prefix(&prefix).map(|key| (key.to_owned(), data))
-                })
-                .collect(),
-        ))
-    }
-
-    /// The bytes of `key`, `None` when absent.
-    pub fn get(&self, key: &str) -> Result<Option<Cow<'_, [u8]>>, EpisodeErrorKind> {
-        match self {
-            Self::Dir(root) => {
-                let path = key.split('/').fold(root.clone(), |p, part| p.join(part));
-                match std::fs::read(&path) {
-                    Ok(bytes) => Ok(Some(Cow::Owned(bytes))),
-                    Err(error) if error.kind() == std::io::ErrorKind::NotFound => Ok(None),
-                    Err(error) => Err(EpisodeErrorKind::Io {
-                        action: "cannot read a zarr key",
-                        error,
-                    }),
-                }
-            }
-            Self::Zip(entries) => Ok(entries.get(key).map(|b| Cow::Borrowed(b.as_ref()))),
-        }
-    }
-
-    /// Whether the store holds `key`.
-    #[must_use]
-    pub fn contains(&self, key: &str) -> bool {
-        match self {
-            Self::Dir(root) => key
-                .split('/')
-                .fold(root.clone(), |p, part| p.join(part))
-                .exists(),
-            Self::Zip(entries) => entries.contains_key(key),
-        }
-    }
-}
+/// The key that marks a zarr group's root in a zip (the shallowest wins).
+pub const ZARR_MARKERS: [&str; 2] = [".zgroup", ".zarray"];
 
 /// Whether `dir` is a zarr v2 group or array.
 #[must_use]
@@ -161,7 +95,7 @@ fn parse_dtype(path: &str, dtype: &str) -> Result<NpyHeader, EpisodeErrorKind> {
 
 impl ZarrMeta {
     /// Read and check `path/.zarray`.
-    pub fn open(store: &ZarrStore<'_>, path: &str) -> Result<Self, EpisodeErrorKind> {
+    pub fn open(store: &KeyStore<'_>, path: &str) -> Result<Self, EpisodeErrorKind> {
         let key = format!("{path}/.zarray");
         let bytes = store
             .get(&key)?
@@ -246,7 +180,7 @@ impl ZarrMeta {
     }
 
     /// Read the whole array, C order.
-    pub fn read(&self, store: &ZarrStore<'_>) -> Result<NpyArray, EpisodeErrorKind> {
+    pub fn read(&self, store: &KeyStore<'_>) -> Result<NpyArray, EpisodeErrorKind> {
         self.read_rows(store, 0..self.shape.first().copied().unwrap_or(1))
     }
 
@@ -254,7 +188,7 @@ impl ZarrMeta {
     /// the chunks that hold them are decoded.
     pub fn read_rows(
         &self,
-        store: &ZarrStore<'_>,
+        store: &KeyStore<'_>,
         rows: std::ops::Range<usize>,
     ) -> Result<NpyArray, EpisodeErrorKind> {
         let item = self.header.size;
@@ -477,8 +411,8 @@ pub fn float_rows(path: &str, array: &NpyArray) -> Result<Vec<f64>, EpisodeError
 mod tests {
     use super::*;
 
-    fn store(entries: &[(&str, Vec<u8>)]) -> ZarrStore<'static> {
-        ZarrStore::Zip(
+    fn store(entries: &[(&str, Vec<u8>)]) -> KeyStore<'static> {
+        KeyStore::Zip(
             entries
                 .iter()
                 .map(|(k, v)| ((*k).to_owned(), Cow::Owned(v.clone())))
