@@ -227,6 +227,9 @@ pub enum EpisodeErrorKind {
     /// A frame count or point count of zero.
     #[error("key `points`: {0}")]
     Empty(&'static str),
+    /// A file or directory of no format UMR Studio reads, or asked for what its format has not.
+    #[error("{0}")]
+    Format(String),
 }
 
 impl From<FileError> for EpisodeError {

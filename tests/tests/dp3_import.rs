@@ -239,7 +239,10 @@ fn undeclared_or_misfit_layouts_and_unsupported_codecs_name_the_file_and_field()
     let message = read_episodes(dir.path(), &options())
         .unwrap_err()
         .to_string();
-    assert!(message.contains("not a zarr v2 group"), "{message}");
+    assert!(
+        message.contains("neither a zarr v2 group") && !message.contains("NPZ"),
+        "{message}"
+    );
     let layout: Result<StateLayout, _> = "pos3,quat3".parse();
     assert!(layout.is_err());
 }

@@ -90,8 +90,8 @@ impl Format {
                 },
             );
         }
-        Err(EpisodeErrorKind::Archive(
-            "not a format UMR Studio reads: expected an episode NPZ, a DP3 zarr (a directory or a zip of one), or HDF5/Parquet".into(),
+        Err(EpisodeErrorKind::Format(
+            "not a format UMR Studio reads: expected an episode NPZ, a DP3 zarr or LeRobot v3 dataset (a directory, or a zip of one), or robomimic/LIBERO HDF5".into(),
         ))
     }
 
@@ -142,7 +142,7 @@ pub fn read_episodes(path: &Path, options: &ImportOptions) -> Result<Vec<Importe
         if !dir_is_zarr(path) {
             return Err(EpisodeError::new(
                 name,
-                EpisodeErrorKind::Archive(
+                EpisodeErrorKind::Format(
                     "a directory that is neither a zarr v2 group (no `.zgroup`) nor a LeRobot dataset (no `meta/info.json`)".into(),
                 ),
             ));
@@ -165,7 +165,7 @@ pub fn read_episodes_bytes(
             if options.episode.is_some_and(|k| k > 0) {
                 return Err(EpisodeError::new(
                     name,
-                    EpisodeErrorKind::Archive("an episode NPZ holds one episode (0)".into()),
+                    EpisodeErrorKind::Format("an episode NPZ holds one episode (0)".into()),
                 ));
             }
             let episode = decode_episode_with(bytes, &options.hand)
@@ -188,7 +188,7 @@ pub fn read_episodes_bytes(
         }
         Format::Parquet => Err(EpisodeError::new(
             name,
-            EpisodeErrorKind::Archive(
+            EpisodeErrorKind::Format(
                 "a lone Parquet file: open the LeRobot dataset's directory (the one with meta/info.json), or a zip of it".into(),
             ),
         )),
