@@ -1,6 +1,7 @@
 //! Importing datasets: every episode of the DP3 zarr stores named in `UMR_BENCH_DP3` (paths
 //! separated by `:`, with the layouts the fixture writer declares, `tests/python/dp3_fixture.py`)
-//! and of the robomimic HDF5 files in `UMR_BENCH_HDF5`, read into validated episodes.
+//! and of the robomimic HDF5 files in `UMR_BENCH_HDF5` and `LeRobot` datasets in
+//! `UMR_BENCH_LEROBOT` (state layout `pos3,quat_xyzw4,gripper1`), read into validated episodes.
 //! `bench/import_vs_python.sh` writes realistic files and runs this next to zarr and h5py
 //! reading the same arrays.
 
@@ -13,7 +14,8 @@ use umr_core::import::{ImportOptions, read_episodes};
 fn bench_import(c: &mut Criterion) {
     let dp3 = std::env::var_os("UMR_BENCH_DP3").unwrap_or_default();
     let hdf5 = std::env::var_os("UMR_BENCH_HDF5").unwrap_or_default();
-    if dp3.is_empty() && hdf5.is_empty() {
+    let lerobot = std::env::var_os("UMR_BENCH_LEROBOT").unwrap_or_default();
+    if dp3.is_empty() && hdf5.is_empty() && lerobot.is_empty() {
         eprintln!(
             "import_read: set UMR_BENCH_DP3 or UMR_BENCH_HDF5 (bench/import_vs_python.sh does)"
         );
@@ -30,6 +32,10 @@ fn bench_import(c: &mut Criterion) {
         action_layout: Some(action_layout),
         ..ImportOptions::default()
     };
+    let lerobot_options = ImportOptions {
+        state_layout: "pos3,quat_xyzw4,gripper1".parse().ok(),
+        ..ImportOptions::default()
+    };
     let mut group = c.benchmark_group("import_read");
     group
         .sample_size(10)
@@ -37,10 +43,15 @@ fn bench_import(c: &mut Criterion) {
     let paths = std::env::split_paths(&dp3)
         .map(|p| (p, options.clone()))
         .chain(std::env::split_paths(&hdf5).map(|p| (p, ImportOptions::default())))
+        .chain(std::env::split_paths(&lerobot).map(|p| (p, lerobot_options.clone())))
         .filter(|(p, _)| !p.as_os_str().is_empty());
     for (path, options) in paths {
         let points = match read_episodes(&path, &options) {
-            Ok(all) => all.iter().map(|i| i.episode.points().len() as u64).sum(),
+            // Points for datasets with clouds, frames for trajectory-only ones.
+            Ok(all) => all
+                .iter()
+                .map(|i| i.episode.points().len().max(i.episode.frames()) as u64)
+                .sum(),
             Err(error) => {
                 eprintln!("import_read: {error}");
                 continue;

@@ -3,7 +3,8 @@ LeRobot writes it: meta/info.json, meta/tasks.parquet, meta/episodes/chunk-000/f
 data/chunk-000/file-000.parquet and file-001.parquet (episodes packed several to a file), and a
 video feature whose mp4 files are not written (umr does not read video). Also `truth.npz` with
 the state and action rows, and `dataset.zip`, the directory zipped as a browser upload has it.
-Usage: lerobot_fixture.py OUT_DIR
+Usage: lerobot_fixture.py OUT_DIR [--episodes E --frames T]   (E episodes of T frames, 50 to a
+data file, instead of the three test episodes)
 
 observation.state rows are [x, y, z, qx, qy, qz, qw, gripper] (layout pos3,quat_xyzw4,gripper1);
 action rows are 7-D with the gripper last in -1 ... +1.
@@ -26,7 +27,13 @@ TASKS = ["pick up the red cube", "stack the cube on the green one"]
 
 
 def main():
+    global LENGTHS, FILES
     out = sys.argv[1]
+    if "--episodes" in sys.argv:
+        episodes = int(sys.argv[sys.argv.index("--episodes") + 1])
+        frames = int(sys.argv[sys.argv.index("--frames") + 1])
+        LENGTHS = [frames] * episodes
+        FILES = [list(range(i, min(i + 50, episodes))) for i in range(0, episodes, 50)]
     root = os.path.join(out, "dataset")
     rng = np.random.default_rng(11)
     states, actions = [], []

@@ -114,7 +114,7 @@ impl<'a> Dp3Buffer<'a> {
         let rows = self.rows(k);
         let frames = rows.len();
         let cloud = self.cloud.read_rows(&self.store, rows.clone())?;
-        let (points_per_frame, points, colors) = cloud_points(&cloud)?;
+        let (points_per_frame, points, colors) = cloud_points(cloud)?;
         let read = |meta: &Option<ZarrMeta>| -> Result<Option<NpyArray>, EpisodeErrorKind> {
             meta.as_ref()
                 .map(|m| m.read_rows(&self.store, rows.clone()))
@@ -198,10 +198,10 @@ fn episode_ends(array: &NpyArray, rows: usize) -> Result<Vec<usize>, EpisodeErro
 type CloudParts = (usize, Vec<[f32; 3]>, Option<Vec<[u8; 3]>>);
 
 /// Points and colours of a (T, P, 3 | 6) cloud.
-fn cloud_points(cloud: &NpyArray) -> Result<CloudParts, EpisodeErrorKind> {
+fn cloud_points(cloud: NpyArray) -> Result<CloudParts, EpisodeErrorKind> {
     let (p, width) = (cloud.shape[1], cloud.shape[2]);
-    let values: Vec<f32> = match &cloud.data {
-        ArrayData::F32(v) => v.clone(),
+    let values: Vec<f32> = match cloud.data {
+        ArrayData::F32(v) => v,
         #[allow(clippy::cast_possible_truncation)]
         ArrayData::F64(v) => v.iter().map(|&v| v as f32).collect(),
         other => {

@@ -150,6 +150,10 @@ pub fn read_episodes(path: &Path, options: &ImportOptions) -> Result<Vec<Importe
         return read_dp3(&name, store, options);
     }
     let bytes = read_bytes(path)?;
+    if bytes.starts_with(HDF5_MAGIC) {
+        // The HDF5 reader takes the bytes; no copy.
+        return robomimic::read(&name, bytes, options);
+    }
     read_episodes_bytes(&name, &bytes, options)
 }
 

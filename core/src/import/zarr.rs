@@ -242,17 +242,37 @@ impl ZarrMeta {
                 rows.end.div_ceil(self.chunks[0]),
             )
         };
+        let mut wanted = Vec::new();
         let mut index = vec![0usize; rank];
         loop {
             if rank == 0 || (first..last).contains(&index[0]) {
-                let key = self.chunk_key(&index);
-                if let Some(raw) = store.get(&key)? {
-                    let data = self.decode_chunk(&key, &raw, chunk_bytes)?;
-                    self.copy_chunk(&index, &data, &rows, &shape, &mut out);
-                }
+                wanted.push(index.clone());
             }
             if !advance(&mut index, &grid) {
                 break;
+            }
+        }
+        // Decoding is most of a read: the chunks in parallel (with the `parallel` feature),
+        // copied into place in order.
+        let decode = |index: &Vec<usize>| -> Result<Option<Vec<u8>>, EpisodeErrorKind> {
+            let key = self.chunk_key(index);
+            match store.get(&key)? {
+                Some(raw) => Ok(Some(
+                    self.decode_chunk(&key, &raw, chunk_bytes)?.into_owned(),
+                )),
+                None => Ok(None),
+            }
+        };
+        #[cfg(feature = "parallel")]
+        let decoded: Vec<_> = {
+            use rayon::prelude::*;
+            wanted.par_iter().map(decode).collect()
+        };
+        #[cfg(not(feature = "parallel"))]
+        let decoded: Vec<_> = wanted.iter().map(decode).collect();
+        for (index, data) in wanted.iter().zip(decoded) {
+            if let Some(data) = data? {
+                self.copy_chunk(index, &data, &rows, &shape, &mut out);
             }
         }
         let mut header = self.header.clone();
