@@ -145,6 +145,22 @@ pub fn venv_python() -> PathBuf {
     path
 }
 
+/// A temporary directory holding what `tests/python/SCRIPT` writes into it when run by the test
+/// venv's Python with `args` after the directory (the importers' fixture writers); failing
+/// loudly when the script does.
+#[must_use]
+pub fn python_fixture(script: &str, args: &[&str]) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let status = std::process::Command::new(venv_python())
+        .arg(workspace_dir().join("tests").join("python").join(script))
+        .arg(dir.path())
+        .args(args)
+        .status()
+        .expect("run the test venv's python");
+    assert!(status.success(), "tests/python/{script} failed");
+    dir
+}
+
 /// The Python of the robosuite integration's venv (`integrations/robosuite/setup.sh`):
 /// `$UMR_ROBOSUITE_PYTHON`, else `<workspace>/integrations/robosuite/.venv/bin/python`; failing
 /// loudly when neither exists.

@@ -9,7 +9,6 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
@@ -28,22 +27,16 @@ const ACTION_LAYOUT: &str = "skip6,gripper_pm1";
 fn fixtures() -> &'static Path {
     static DIR: OnceLock<tempfile::TempDir> = OnceLock::new();
     DIR.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let script = umr_tests::workspace_dir().join("tests/python/dp3_fixture.py");
         let lengths: Vec<String> = LENGTHS.iter().map(ToString::to_string).collect();
-        let status = Command::new(umr_tests::venv_python())
-            .arg(script)
-            .arg(dir.path())
-            .args([
+        umr_tests::python_fixture(
+            "dp3_fixture.py",
+            &[
                 "--points",
                 &POINTS.to_string(),
                 "--lengths",
                 &lengths.join(","),
-            ])
-            .status()
-            .unwrap();
-        assert!(status.success(), "dp3_fixture.py failed");
-        dir
+            ],
+        )
     })
     .path()
 }

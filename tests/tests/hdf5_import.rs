@@ -8,7 +8,6 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
 
 use std::path::Path;
-use std::process::Command;
 use std::sync::OnceLock;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -31,18 +30,8 @@ const LIBERO: [(&str, usize); 2] = [("demo_0", 25), ("demo_1", 18)];
 
 fn fixtures() -> &'static Path {
     static DIR: OnceLock<tempfile::TempDir> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let script = umr_tests::workspace_dir().join("tests/python/robomimic_fixture.py");
-        let status = Command::new(umr_tests::venv_python())
-            .arg(script)
-            .arg(dir.path())
-            .status()
-            .unwrap();
-        assert!(status.success(), "robomimic_fixture.py failed");
-        dir
-    })
-    .path()
+    DIR.get_or_init(|| umr_tests::python_fixture("robomimic_fixture.py", &[]))
+        .path()
 }
 
 fn truth(key: &str) -> (Vec<usize>, Vec<f64>) {

@@ -9,7 +9,6 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
 
 use std::path::Path;
-use std::process::Command;
 use std::sync::OnceLock;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -23,18 +22,8 @@ const FPS: f64 = 15.0;
 
 fn fixtures() -> &'static Path {
     static DIR: OnceLock<tempfile::TempDir> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let script = umr_tests::workspace_dir().join("tests/python/lerobot_fixture.py");
-        let status = Command::new(umr_tests::venv_python())
-            .arg(script)
-            .arg(dir.path())
-            .status()
-            .unwrap();
-        assert!(status.success(), "lerobot_fixture.py failed");
-        dir
-    })
-    .path()
+    DIR.get_or_init(|| umr_tests::python_fixture("lerobot_fixture.py", &[]))
+        .path()
 }
 
 fn options() -> ImportOptions {

@@ -397,18 +397,9 @@ pub(super) fn read(
     options: &ImportOptions,
 ) -> Result<Vec<Imported>, EpisodeError> {
     let dataset = LeRobotDataset::open(store).map_err(|kind| EpisodeError::new(name, kind))?;
-    let of = dataset.episodes();
-    let indices: Vec<usize> = match options.episode {
-        Some(k) => vec![k],
-        None => (0..of).collect(),
-    };
-    indices
-        .into_iter()
-        .map(|index| {
-            dataset
-                .episode(index, options)
-                .map(|episode| Imported { index, of, episode })
-                .map_err(|kind| EpisodeError::new(format!("{name}, episode {index}"), kind))
-        })
-        .collect()
+    super::each_episode(dataset.episodes(), options, |index| {
+        dataset
+            .episode(index, options)
+            .map_err(|kind| EpisodeError::new(format!("{name}, episode {index}"), kind))
+    })
 }

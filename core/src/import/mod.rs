@@ -215,19 +215,26 @@ fn read_dp3(
     options: &ImportOptions,
 ) -> Result<Vec<Imported>, EpisodeError> {
     let buffer = dp3::Dp3Buffer::open(store).map_err(|kind| EpisodeError::new(name, kind))?;
-    let of = buffer.episodes();
+    each_episode(buffer.episodes(), options, |index| {
+        buffer
+            .episode(index, options)
+            .map_err(|kind| EpisodeError::new(format!("{name}, episode {index}"), kind))
+    })
+}
+
+/// The episodes `options.episode` asks for (one, or all `of`), each read by `read`.
+pub(crate) fn each_episode(
+    of: usize,
+    options: &ImportOptions,
+    read: impl Fn(usize) -> Result<Episode, EpisodeError>,
+) -> Result<Vec<Imported>, EpisodeError> {
     let indices: Vec<usize> = match options.episode {
         Some(k) => vec![k],
         None => (0..of).collect(),
     };
     indices
         .into_iter()
-        .map(|index| {
-            buffer
-                .episode(index, options)
-                .map(|episode| Imported { index, of, episode })
-                .map_err(|kind| EpisodeError::new(format!("{name}, episode {index}"), kind))
-        })
+        .map(|index| read(index).map(|episode| Imported { index, of, episode }))
         .collect()
 }
 

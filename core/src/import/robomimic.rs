@@ -332,20 +332,9 @@ pub(super) fn read(
     options: &ImportOptions,
 ) -> Result<Vec<Imported>, EpisodeError> {
     let file = RobomimicFile::open(bytes).map_err(|kind| EpisodeError::new(name, kind))?;
-    let of = file.episodes();
-    let indices: Vec<usize> = match options.episode {
-        Some(k) => vec![k],
-        None => (0..of).collect(),
-    };
-    indices
-        .into_iter()
-        .map(|index| {
-            let demo = file.demo_name(index).unwrap_or("?");
-            file.episode(index, options)
-                .map(|episode| Imported { index, of, episode })
-                .map_err(|kind| {
-                    EpisodeError::new(format!("{name}, episode {index} ({demo})"), kind)
-                })
-        })
-        .collect()
+    super::each_episode(file.episodes(), options, |index| {
+        let demo = file.demo_name(index).unwrap_or("?");
+        file.episode(index, options)
+            .map_err(|kind| EpisodeError::new(format!("{name}, episode {index} ({demo})"), kind))
+    })
 }

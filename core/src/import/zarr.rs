@@ -203,30 +203,18 @@ impl ZarrMeta {
             }
             shape[0] = rows.len();
         }
-        let total = shape
-            .iter()
-            .chain(std::iter::once(&item))
-            .try_fold(1usize, |acc, d| acc.checked_mul(*d))
-            .filter(|bytes| u64::try_from(*bytes).is_ok_and(|b| b <= MAX_ARRAY_BYTES))
-            .ok_or_else(|| {
-                bad(
-                    &self.path,
-                    format!("shape {shape:?} of {} is larger than 16 GiB", self.dtype),
-                )
-            })?
-            / item.max(1);
-        let chunk_bytes = self
-            .chunks
-            .iter()
-            .chain(std::iter::once(&item))
-            .try_fold(1usize, |acc, d| acc.checked_mul(*d))
-            .filter(|bytes| u64::try_from(*bytes).is_ok_and(|b| b <= MAX_ARRAY_BYTES))
-            .ok_or_else(|| {
-                bad(
-                    &self.path,
-                    format!("chunks {:?} are too large", self.chunks),
-                )
-            })?;
+        let total = checked_bytes(&shape, item).ok_or_else(|| {
+            bad(
+                &self.path,
+                format!("shape {shape:?} of {} is larger than 16 GiB", self.dtype),
+            )
+        })? / item.max(1);
+        let chunk_bytes = checked_bytes(&self.chunks, item).ok_or_else(|| {
+            bad(
+                &self.path,
+                format!("chunks {:?} are too large", self.chunks),
+            )
+        })?;
         let mut out = vec![0u8; total * item];
         if let Some(fill) = self.fill.filter(|f| *f != 0.0) {
             let one = self.fill_bytes(fill);
@@ -402,6 +390,13 @@ impl ZarrMeta {
             }
         }
     }
+}
+
+/// The bytes of an array of `dims` elements of `item` bytes, `None` past [`MAX_ARRAY_BYTES`].
+fn checked_bytes(dims: &[usize], item: usize) -> Option<usize> {
+    dims.iter()
+        .try_fold(item, |acc, d| acc.checked_mul(*d))
+        .filter(|bytes| u64::try_from(*bytes).is_ok_and(|b| b <= MAX_ARRAY_BYTES))
 }
 
 /// Advance a multi-index in C order; `false` after the last.
