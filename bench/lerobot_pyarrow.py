@@ -5,13 +5,13 @@ Usage: python lerobot_pyarrow.py RUNS DATASET_DIR
 """
 import glob
 import os
-import statistics
 import sys
-import time
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from timing import line, timed
 
 
 def load(root):
@@ -29,18 +29,10 @@ def load(root):
 
 def main():
     runs, root = int(sys.argv[1]), sys.argv[2]
-    load(root)
-    times = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        episodes = load(root)
-        times.append(time.perf_counter() - start)
+    episodes, median, low, high = timed(lambda: load(root), runs)
     frames = sum(len(s) for s, _ in episodes.values())
-    median = statistics.median(times)
-    print(f"pyarrow {pa.__version__} {os.path.basename(root.rstrip('/'))}: median {median * 1e3:.1f} ms, "
-          f"min {min(times) * 1e3:.1f} ms, max {max(times) * 1e3:.1f} ms over {runs} runs "
-          f"({len(episodes)} episodes, {frames} frames)")
-
+    print(line(f"pyarrow {pa.__version__} {os.path.basename(root.rstrip('/'))}", runs, median,
+               low, high, f"{len(episodes)} episodes, {frames} frames"))
 
 if __name__ == "__main__":
     main()

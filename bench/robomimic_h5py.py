@@ -11,11 +11,11 @@ does (the images are not read by either).
 """
 import argparse
 import json
-import statistics
-import time
 
 import h5py
 import numpy as np
+
+from timing import line, timed
 
 
 def write(path, demos, frames, image):
@@ -60,18 +60,10 @@ def main():
         write(args.rest[0], args.demos, args.frames, args.image)
         return
     runs, path = int(args.rest[0]), args.rest[1]
-    load(path)
-    times = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        demos = load(path)
-        times.append(time.perf_counter() - start)
+    demos, median, low, high = timed(lambda: load(path), runs)
     frames = sum(len(d["actions"]) for d in demos)
-    median = statistics.median(times)
-    print(f"h5py {h5py.__version__} {path.rsplit('/', 1)[-1]}: median {median * 1e3:.1f} ms, "
-          f"min {min(times) * 1e3:.1f} ms, max {max(times) * 1e3:.1f} ms over {runs} runs "
-          f"({len(demos)} demos, {frames} frames)")
-
+    print(line(f"h5py {h5py.__version__} {path.rsplit('/', 1)[-1]}", runs, median, low, high,
+               f"{len(demos)} demos, {frames} frames"))
 
 if __name__ == "__main__":
     main()

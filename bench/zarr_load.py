@@ -3,12 +3,12 @@ episodes at meta/episode_ends, timed the way criterion reports it (median of run
 
 Usage: python zarr_load.py RUNS STORE...   (a directory, or a .zip as zarr.ZipStore writes it)
 """
-import statistics
 import sys
-import time
 
 import numpy as np
 import zarr
+
+from timing import line, timed
 
 
 def load_all(path):
@@ -26,19 +26,11 @@ def load_all(path):
 def main():
     runs = int(sys.argv[1])
     for path in sys.argv[2:]:
-        load_all(path)  # warm the page cache as criterion's warm-up does
-        times = []
-        for _ in range(runs):
-            start = time.perf_counter()
-            arrays, _ = load_all(path)
-            times.append(time.perf_counter() - start)
+        (arrays, _), median, low, high = timed(lambda: load_all(path), runs)
         cloud = arrays["point_cloud"]
         points = cloud.shape[0] * cloud.shape[1]
-        median = statistics.median(times)
-        print(f"zarr {zarr.__version__} {path.rsplit('/', 1)[-1]}: median {median * 1e3:.1f} ms, "
-              f"min {min(times) * 1e3:.1f} ms, max {max(times) * 1e3:.1f} ms over {runs} runs "
-              f"({points / median / 1e6:.1f} Mpoints/s)")
-
+        print(line(f"zarr {zarr.__version__} {path.rsplit('/', 1)[-1]}", runs, median, low, high,
+                   f"{points / median / 1e3:.1f} Mpoints/s"))
 
 if __name__ == "__main__":
     main()

@@ -161,6 +161,47 @@ pub fn python_fixture(script: &str, args: &[&str]) -> tempfile::TempDir {
     dir
 }
 
+/// Feed `trials` mutated copies of `bytes` to `read` (every third cut short, the others with
+/// 1–7 bits flipped, drawn from `seed`): each must read or fail with an error whose message
+/// contains `names`; a panic fails the test with the trial's number. Returns how many failed.
+pub fn mutation_errors(
+    bytes: &[u8],
+    seed: u64,
+    trials: usize,
+    names: &str,
+    read: &dyn Fn(&[u8]) -> Result<(), String>,
+) -> usize {
+    let mut rng = umr_core::rng::SplitMix64::new(seed);
+    let mut below = |n: usize| {
+        let bound = std::num::NonZeroU64::new(n.max(1) as u64).expect("positive");
+        usize::try_from(rng.below(bound)).expect("below a usize")
+    };
+    let mut errors = 0;
+    for trial in 0..trials {
+        let mut mutated = bytes.to_vec();
+        if trial % 3 == 0 {
+            mutated.truncate(below(bytes.len()));
+        } else {
+            for _ in 0..=trial % 7 {
+                let at = below(mutated.len());
+                mutated[at] ^= 1 << below(8);
+            }
+        }
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read(&mutated))) {
+            Ok(Ok(())) => {}
+            Ok(Err(message)) => {
+                errors += 1;
+                assert!(message.contains(names), "trial {trial}: {message}");
+            }
+            Err(payload) => {
+                eprintln!("mutation trial {trial} panicked");
+                std::panic::resume_unwind(payload)
+            }
+        }
+    }
+    errors
+}
+
 /// The Python of the robosuite integration's venv (`integrations/robosuite/setup.sh`):
 /// `$UMR_ROBOSUITE_PYTHON`, else `<workspace>/integrations/robosuite/.venv/bin/python`; failing
 /// loudly when neither exists.

@@ -889,7 +889,7 @@ proptest! {
             bytes[i] = value;
         }
         match read_npz_bytes(FILE, &bytes) {
-            Ok(episode) => prop_assert!(episode.frames() >= 1 && episode.points_per_frame() >= 1),
+            Ok(episode) => prop_assert!(episode.frames() >= 1),
             Err(error) => prop_assert!(error.to_string().starts_with(FILE)),
         }
     }

@@ -199,40 +199,10 @@ fn bad_files_name_the_file_demo_and_key() {
 #[ignore = "needs the test venv (h5py): scripts/check.sh runs it"]
 fn mutated_and_cut_files_are_errors_never_panics() {
     let bytes = std::fs::read(fixtures().join("robomimic.hdf5")).unwrap();
-    let mut rng = umr_core::rng::SplitMix64::new(5);
-    let mut below = |n: usize| {
-        usize::try_from(rng.below(std::num::NonZeroU64::new(n as u64).unwrap())).unwrap()
-    };
-    let mut errors = 0;
-    for trial in 0..300 {
-        let mut mutated = bytes.clone();
-        if trial % 3 == 0 {
-            mutated.truncate(below(bytes.len()));
-        } else {
-            for _ in 0..=trial % 7 {
-                let at = below(mutated.len());
-                mutated[at] ^= 1 << below(8);
-            }
-        }
-        let result = std::panic::catch_unwind(|| {
-            umr_core::import::read_episodes_bytes(
-                "mutated.hdf5",
-                &mutated,
-                &ImportOptions::default(),
-            )
-            .map(|all| all.len())
-        });
-        match result {
-            Ok(Ok(_)) => {}
-            Ok(Err(error)) => {
-                errors += 1;
-                assert!(error.to_string().starts_with("mutated.hdf5"), "{error}");
-            }
-            Err(payload) => {
-                eprintln!("mutation trial {trial} panicked");
-                std::panic::resume_unwind(payload)
-            }
-        }
-    }
+    let errors = umr_tests::mutation_errors(&bytes, 5, 300, "mutated.hdf5", &|mutated| {
+        umr_core::import::read_episodes_bytes("mutated.hdf5", mutated, &ImportOptions::default())
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    });
     assert!(errors > 50, "only {errors} of 300 mutations were errors");
 }

@@ -152,33 +152,11 @@ fn mutated_and_cut_data_files_are_errors_never_panics() {
     }
     let file = root.join("data/chunk-000/file-000.parquet");
     let bytes = std::fs::read(&file).unwrap();
-    let mut rng = umr_core::rng::SplitMix64::new(9);
-    let mut below = |n: usize| {
-        usize::try_from(rng.below(std::num::NonZeroU64::new(n as u64).unwrap())).unwrap()
-    };
-    let mut errors = 0;
-    for trial in 0..200 {
-        let mut mutated = bytes.clone();
-        if trial % 3 == 0 {
-            mutated.truncate(below(bytes.len()));
-        } else {
-            for _ in 0..=trial % 5 {
-                let at = below(mutated.len());
-                mutated[at] ^= 1 << below(8);
-            }
-        }
-        std::fs::write(&file, &mutated).unwrap();
-        match std::panic::catch_unwind(|| read_episodes(&root, &options()).map(|all| all.len())) {
-            Ok(Ok(_)) => {}
-            Ok(Err(error)) => {
-                errors += 1;
-                assert!(error.to_string().contains("dataset"), "{error}");
-            }
-            Err(payload) => {
-                eprintln!("mutation trial {trial} panicked");
-                std::panic::resume_unwind(payload)
-            }
-        }
-    }
+    let errors = umr_tests::mutation_errors(&bytes, 9, 200, "dataset", &|mutated| {
+        std::fs::write(&file, mutated).unwrap();
+        read_episodes(&root, &options())
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    });
     assert!(errors > 50, "only {errors} of 200 mutations were errors");
 }
