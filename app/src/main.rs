@@ -38,6 +38,7 @@ fn run(cli: Cli) -> Result<String> {
                         episode: args.episode,
                         state_layout: args.state_layout,
                         action_layout: args.action_layout,
+                        camera: args.camera.spec()?,
                         ..umr_core::import::ImportOptions::default()
                     },
                 )

@@ -6,6 +6,10 @@ robomimic.hdf5: data/demo_{0,1,2,10} (numbered out of lexical order), obs/robot0
 robot0_eef_quat (x y z w), robot0_gripper_qpos, gzip-compressed as robomimic's dataset scripts
 do; actions (T, 7) OSC with the gripper last in -1 ... +1; states; data attrs env_args (JSON,
 control_freq 10 Hz) and total. demo_bad_actions.hdf5: one demo whose actions are 6-D.
+robomimic_depth.hdf5: one demo of 6 frames with obs/agentview_depth (robosuite's normalised depth,
+near 0.05 m, far 4 m) and agentview_image of a camera 1 m above the table looking down, a 5 cm
+box in the middle, and frame t with t pixels at the far plane (no depth); the camera is
+DEPTH_CAMERA below.
 libero.hdf5: data/demo_{0,1} with obs/ee_pos, ee_ori (rotation vector), gripper_states,
 joint_states, agentview_rgb (stored upside down, as LIBERO does); data attrs problem_info
 (JSON with language_instruction) and env_args.
@@ -64,6 +68,39 @@ def robomimic(out, truth, rng):
         demo.create_dataset("actions", data=actions[:, :6])
 
 
+# The depth camera: fx, fy, cx, cy; world_from_camera row-major (OpenCV axes, looking down from
+# 1 m); near and far planes; image size.
+DEPTH_CAMERA = {"pinhole": [30.0, 30.0, 16.0, 12.0],
+                "world_from_camera": [1, 0, 0, 0, 0, -1, 0, 0, 0, 0, -1, 1, 0, 0, 0, 1],
+                "near": 0.05, "far": 4.0, "size": (24, 32)}
+
+
+def robomimic_depth(out, truth, rng):
+    frames, (height, width) = 6, DEPTH_CAMERA["size"]
+    near, far = DEPTH_CAMERA["near"], DEPTH_CAMERA["far"]
+    v, u = np.mgrid[0:height, 0:width]
+    box = (abs(u - width / 2) < 6) & (abs(v - height / 2) < 4)
+    z = np.where(box, 0.95, 1.0)
+    normalized = (1 - near / z) / (1 - near / far)
+    depth = np.repeat(normalized[None], frames, axis=0)
+    flat = depth.reshape(frames, -1)
+    for t in range(frames):
+        flat[t, rng.choice(height * width, size=t, replace=False)] = 1.0
+    image = np.zeros((frames, height, width, 3), np.uint8)
+    image[..., 0] = (u * 7) % 256
+    image[..., 1] = (v * 9) % 256
+    image[..., 2] = np.arange(frames)[:, None, None]
+    position, rotvec, actions = trajectory(rng, frames)
+    with h5py.File(os.path.join(out, "robomimic_depth.hdf5"), "w") as f:
+        demo = f.create_group("data").create_group("demo_0")
+        demo.create_dataset("obs/robot0_eef_pos", data=position)
+        demo.create_dataset("obs/robot0_eef_quat", data=Rotation.from_rotvec(rotvec).as_quat())
+        demo.create_dataset("obs/agentview_depth", data=depth[..., None].astype(np.float32))
+        demo.create_dataset("obs/agentview_image", data=image)
+        demo.create_dataset("actions", data=actions)
+    truth["depth/image"] = image.astype(np.float64)
+
+
 def libero(out, truth, rng):
     with h5py.File(os.path.join(out, "libero.hdf5"), "w") as f:
         data = f.create_group("data")
@@ -95,6 +132,7 @@ def main():
     rng = np.random.default_rng(3)
     truth = {}
     robomimic(out, truth, rng)
+    robomimic_depth(out, truth, rng)
     libero(out, truth, rng)
     np.savez(os.path.join(out, "truth.npz"), **truth)
 

@@ -2,7 +2,8 @@
 //! (`tests/python/robomimic_fixture.py`, the test venv): every demo, in the order of its number,
 //! becomes a trajectory-only episode whose poses, gripper, rate and instruction are the file's;
 //! the episode is written and read back, shown by the viewer, and refused by what needs point
-//! clouds; bad files are errors naming the file, the demo and the key. Needs the venv, so it is
+//! clouds; a given depth camera makes clouds that lie on the scene's surfaces in its image's
+//! colours; bad files are errors naming the file, the demo and the key. Needs the venv, so it is
 //! ignored by a plain `cargo test`; `scripts/check.sh` runs it with `--ignored`.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::float_cmp)]
@@ -205,4 +206,79 @@ fn mutated_and_cut_files_are_errors_never_panics() {
             .map_err(|e| e.to_string())
     });
     assert!(errors > 50, "only {errors} of 300 mutations were errors");
+}
+
+#[test]
+#[ignore = "needs the test venv (h5py): scripts/check.sh runs it"]
+fn a_given_depth_camera_makes_clouds_on_the_table_and_box_in_the_images_colours() {
+    use umr_core::import::depth_cloud::{CameraSpec, DepthEncoding};
+    // tests/python/robomimic_fixture.py's DEPTH_CAMERA.
+    let pinhole = [30.0, 30.0, 16.0, 12.0];
+    let pose = [
+        1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0, 1.0,
+    ];
+    let (height, width, frames) = (24usize, 32usize, 6usize);
+    let camera = CameraSpec::new(
+        "agentview",
+        pinhole,
+        pose,
+        DepthEncoding::Normalized {
+            near_m: 0.05,
+            far_m: 4.0,
+        },
+        None,
+    )
+    .unwrap();
+    let options = ImportOptions {
+        camera: Some(camera),
+        ..ImportOptions::default()
+    };
+    let episode = read_episodes(&fixtures().join("robomimic_depth.hdf5"), &options)
+        .unwrap()
+        .remove(0)
+        .episode;
+    // Frame t lost t pixels to the far plane; every frame keeps the fewest any frame has.
+    assert_eq!(episode.points_per_frame(), height * width - (frames - 1));
+    assert!(episode.camera_intrinsics().is_some() && episode.camera_extrinsics().is_some());
+    let (_, image) = truth("depth/image");
+    let colors = episode.colors().unwrap();
+    for t in 0..frames {
+        let points = episode.frame_points(t);
+        for (i, p) in points.iter().enumerate() {
+            let top = (f64::from(p[2]) - 0.05).abs() < 1e-4;
+            assert!(top || f64::from(p[2]).abs() < 1e-4, "frame {t} point {p:?}");
+            // Back into the camera: x_C = x, y_C = −y, z_C = 1 − z.
+            let z = 1.0 - f64::from(p[2]);
+            let u = f64::from(p[0]) * 30.0 / z + 16.0 - 0.5;
+            let v = -f64::from(p[1]) * 30.0 / z + 12.0 - 0.5;
+            assert!(
+                (u - u.round()).abs() < 1e-3 && (v - v.round()).abs() < 1e-3,
+                "{u} {v}"
+            );
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let (u, v) = (u.round() as usize, v.round() as usize);
+            let at = ((t * height + v) * width + u) * 3;
+            let color = colors[t * episode.points_per_frame() + i];
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let expected = [image[at] as u8, image[at + 1] as u8, image[at + 2] as u8];
+            assert_eq!(color, expected, "frame {t} pixel ({u}, {v})");
+            // The box covers |u - 16| < 6 and |v - 12| < 4.
+            let in_box = (u as f64 - 16.0).abs() < 6.0 && (v as f64 - 12.0).abs() < 4.0;
+            assert_eq!(top, in_box, "pixel ({u}, {v})");
+        }
+    }
+    // A camera whose depth is not in the file names the key.
+    let message = read_episodes(
+        &fixtures().join("robomimic.hdf5"),
+        &ImportOptions {
+            episode: Some(0),
+            ..options
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        message.contains("obs/agentview_depth") && message.contains("missing"),
+        "{message}"
+    );
 }

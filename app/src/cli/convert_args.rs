@@ -32,6 +32,9 @@ pub struct ConvertArgs {
     /// e.g. `skip6,gripper_pm1`.
     #[arg(long)]
     pub action_layout: Option<StateLayout>,
+    /// Datasets with depth images (robomimic, LIBERO): the camera that makes clouds of them.
+    #[command(flatten)]
+    pub camera: super::CameraArgs,
     /// Zip compression of the output.
     #[arg(long, value_enum, default_value = "deflate")]
     pub compression: CompressionArg,
@@ -100,6 +103,7 @@ impl TryFrom<ConvertArgs> for ConvertOptions {
                     ..VirtualGripperConfig::default()
                 },
             },
+            camera: args.camera.spec()?,
             episode: args.episode,
             state_layout: args.state_layout,
             action_layout: args.action_layout,

@@ -7,6 +7,7 @@
 //! the flag that set them (`--yaw-rad must be a finite angle >= 0, not -1`).
 
 mod augment_args;
+mod camera_args;
 mod convert_args;
 mod ply_args;
 mod policy_args;
@@ -25,6 +26,7 @@ use umr_core::ConfigError;
 use umr_core::geometry::horizon::DEFAULT_HORIZON;
 
 pub use augment_args::AugmentArgs;
+pub use camera_args::CameraArgs;
 pub use convert_args::ConvertArgs;
 pub use ply_args::ExportPlyArgs;
 pub use policy_args::{EvalArgs, InferArgs, PolicySize, TrainArgs};
@@ -98,6 +100,9 @@ pub struct ViewArgs {
     /// Datasets: the layout of the action rows (as for `umr convert`).
     #[arg(long)]
     pub action_layout: Option<umr_core::import::StateLayout>,
+    /// Datasets with depth images: the camera that makes clouds of them (as for `umr convert`).
+    #[command(flatten)]
+    pub camera: CameraArgs,
     /// View it in Rerun instead of this viewer: stream the episode (and, with --model, the
     /// policy's predictions as they are made) to a Rerun viewer, spawned from the `rerun`
     /// executable on the PATH (`pip install rerun-sdk`), or the one at this URL

@@ -15,6 +15,7 @@ use umr_core::episode::npz::{read_npz_arrays_file, write_npz_arrays_file};
 use umr_core::episode::subsample::random_indices;
 use umr_core::episode::truth::select_truth_points;
 use umr_core::episode::{Compression, EpisodeSummary, write_npz_file};
+use umr_core::import::depth_cloud::CameraSpec;
 use umr_core::import::{ImportOptions, Imported, StateLayout, read_episodes};
 use umr_core::{EpisodeError, EpisodeErrorKind};
 
@@ -47,6 +48,8 @@ pub struct ConvertOptions {
     pub state_layout: Option<StateLayout>,
     /// The declared layout of a dataset's action rows.
     pub action_layout: Option<StateLayout>,
+    /// The camera of a dataset's depth images, to make clouds of them.
+    pub camera: Option<CameraSpec>,
     /// Replace existing outputs (never an input).
     pub force: bool,
 }
@@ -87,6 +90,7 @@ pub fn convert(options: &ConvertOptions) -> Result<String, AppError> {
         state_layout: options.state_layout.clone(),
         action_layout: options.action_layout.clone(),
         hand: options.hand,
+        camera: options.camera.clone(),
     };
     let mut imported = read_episodes(input, &import)?;
     if imported.len() > 1 {

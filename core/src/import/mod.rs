@@ -13,6 +13,7 @@
 //! dataset whose layout is not declared or does not fit its rows is an error.
 
 pub mod blosc;
+pub mod depth_cloud;
 pub mod dp3;
 pub mod lerobot;
 pub mod robomimic;
@@ -44,6 +45,9 @@ pub struct ImportOptions {
     pub action_layout: Option<StateLayout>,
     /// How a hand demonstration in our NPZ becomes a gripper.
     pub hand: HandOptions,
+    /// The camera of a dataset's depth images (robomimic / LIBERO), to make clouds from them;
+    /// without one such datasets give trajectory-only episodes.
+    pub camera: Option<depth_cloud::CameraSpec>,
 }
 
 /// The formats told apart by content.

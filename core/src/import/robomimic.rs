@@ -13,12 +13,17 @@
 //! the episode as entries of those names.
 //!
 //! Neither format stores camera parameters, so the episodes are trajectory-only (no points;
-//! `docs/episode-format.md`).
+//! `docs/episode-format.md`) unless the user gives the camera of a depth observation
+//! ([`super::depth_cloud`]: `obs/<camera>_depth`, coloured by `obs/<camera>_image` or
+//! `_rgb`); LIBERO's images are stored upside down and flipped, robomimic's are taken as
+//! stored unless the camera says otherwise. Each frame keeps the fewest valid pixels any frame
+//! has, picked evenly (N is fixed).
 
 use hdf5_pure::{AttrValue, File, Group};
 use nalgebra::Matrix4;
 use serde_json::Value;
 
+use super::depth_cloud::{CameraSpec, even_subsets};
 use super::state_layout::StateLayout;
 use super::{ImportOptions, Imported};
 use crate::episode::npy::{ArrayData, NpyArray, write_npy};
@@ -138,6 +143,11 @@ impl RobomimicFile {
         let key = |path: &str| format!("data/{name}/{path}");
         let ee_pose = poses(&demo, &key)?;
         let frames = ee_pose.len();
+        let libero = demo.dataset("obs/ee_pos").is_ok();
+        let (points_per_frame, points, colors) = match &options.camera {
+            Some(camera) => clouds(&demo, &key, frames, camera, libero)?,
+            None => (0, Vec::new(), None),
+        };
         let gripper = gripper(&demo, &key, frames, options)?;
         #[allow(clippy::cast_precision_loss)]
         let timestamps_s = self
@@ -158,7 +168,11 @@ impl RobomimicFile {
             }
         }
         Episode::new(EpisodeParts {
-            points_per_frame: 0,
+            points_per_frame,
+            points,
+            colors,
+            camera_intrinsics: options.camera.as_ref().map(|c| c.intrinsics),
+            camera_extrinsics: options.camera.as_ref().map(|c| c.world_from_camera),
             ee_pose,
             gripper,
             timestamps_s,
@@ -212,6 +226,68 @@ fn float_rows(demo: &Group, path: &str, key: &str) -> Result<Option<Rows>, Episo
         });
     }
     Ok(Some(Rows { shape, values }))
+}
+
+type Cloud = (usize, Vec<[f32; 3]>, Option<Vec<[u8; 3]>>);
+
+/// The clouds of `camera`'s depth images (and colours of its RGB images) for `frames` frames.
+fn clouds(
+    demo: &Group,
+    key: &dyn Fn(&str) -> String,
+    frames: usize,
+    camera: &CameraSpec,
+    libero: bool,
+) -> Result<Cloud, EpisodeErrorKind> {
+    let depth_path = format!("obs/{}_depth", camera.name);
+    let depth = float_rows(demo, &depth_path, &key(&depth_path))?.ok_or_else(|| {
+        bad(
+            &key(&depth_path),
+            "missing: the camera given has no depth images in this demo",
+        )
+    })?;
+    let shape = &depth.shape;
+    let plain = shape.len() == 3 || (shape.len() == 4 && shape[3] == 1);
+    if !plain || shape[0] != frames {
+        return Err(bad(
+            &key(&depth_path),
+            format!("expected shape ({frames}, H, W) or ({frames}, H, W, 1), found {shape:?}"),
+        ));
+    }
+    let (height, width) = (shape[1], shape[2]);
+    let pixels = height * width;
+    let image = ["image", "rgb"].iter().find_map(|suffix| {
+        let path = format!("obs/{}_{suffix}", camera.name);
+        let dataset = demo.dataset(&path).ok()?;
+        let fits = dataset.shape().ok()?
+            == [frames, height, width, 3].map(|d| u64::try_from(d).unwrap_or(u64::MAX));
+        fits.then(|| dataset.read_u8().ok()).flatten()
+    });
+    let flip = camera.flip_vertical.unwrap_or(libero);
+    let per_frame: Vec<_> = (0..frames)
+        .map(|t| {
+            camera.back_project(
+                &depth.values[t * pixels..(t + 1) * pixels],
+                image
+                    .as_ref()
+                    .map(|rgb| &rgb[t * pixels * 3..(t + 1) * pixels * 3]),
+                (height, width),
+                flip,
+            )
+        })
+        .collect();
+    let keep = per_frame.iter().map(|(p, _)| p.len()).min().unwrap_or(0);
+    if keep == 0 {
+        let t = per_frame
+            .iter()
+            .position(|(p, _)| p.is_empty())
+            .unwrap_or(0);
+        return Err(bad(
+            &key(&depth_path),
+            format!("frame {t} has no pixel with a depth inside the camera's range"),
+        ));
+    }
+    let (points, colors) = even_subsets(per_frame, keep);
+    Ok((keep, points, image.is_some().then_some(colors)))
 }
 
 /// `world_from_ee` per frame from robomimic's or LIBERO's observation keys.
