@@ -135,9 +135,17 @@ fn server_with_robot() -> (RobotServer, Robot) {
     (server, robot)
 }
 
+/// Each test runs a robosuite simulator and a robot link whose heartbeat watchdog stops motion
+/// 108 ms after the last beat; both at once on a 2-core machine can starve a beat (CI saw it
+/// once). One simulator at a time.
+static ONE_SIMULATOR: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 #[ignore = "needs the robosuite venv: integrations/robosuite/setup.sh"]
 fn a_recorded_demonstration_replayed_through_the_gate_lifts_the_cube_in_robosuite() {
+    let _one = ONE_SIMULATOR
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let (server, robot) = server_with_robot();
     let url = server.url();
     let mut observer = Raw::connect(&url);
@@ -207,6 +215,9 @@ fn validate_options(url: String, source_seed: u32) -> ValidateOptions {
 #[test]
 #[ignore = "needs the robosuite venv: integrations/robosuite/setup.sh"]
 fn des_variants_are_checked_in_robosuite_with_their_objects_moved() {
+    let _one = ONE_SIMULATOR
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let (server, robot) = server_with_robot();
     let url = server.url();
     let out = tempfile::tempdir().unwrap();
