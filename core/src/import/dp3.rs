@@ -11,6 +11,7 @@
 //! are kept in the episode as entries of the same names.
 
 use super::ImportOptions;
+use super::bad;
 use super::store::KeyStore;
 use super::zarr::{ZarrMeta, float_rows};
 use crate::episode::npy::{ArrayData, NpyArray, write_npy};
@@ -25,13 +26,6 @@ pub const STATE: &str = "data/state";
 pub const ACTION: &str = "data/action";
 /// The cumulative exclusive episode ends.
 pub const EPISODE_ENDS: &str = "meta/episode_ends";
-
-fn bad(key: &str, message: impl Into<String>) -> EpisodeErrorKind {
-    EpisodeErrorKind::BadArray {
-        key: key.into(),
-        message: message.into(),
-    }
-}
 
 /// A DP3 replay buffer opened: its episode boundaries and array metadata.
 #[derive(Debug)]

@@ -19,6 +19,7 @@ use arrow_array::{Array, ArrayRef, RecordBatch};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde_json::Value;
 
+use super::bad;
 use super::store::KeyStore;
 use super::{ImportOptions, Imported};
 use crate::episode::npy::{ArrayData, NpyArray, write_npy};
@@ -31,13 +32,6 @@ pub const INFO: &str = "meta/info.json";
 pub const STATE: &str = "observation.state";
 /// The action column.
 pub const ACTION: &str = "action";
-
-fn bad(key: &str, message: impl Into<String>) -> EpisodeErrorKind {
-    EpisodeErrorKind::BadArray {
-        key: key.into(),
-        message: message.into(),
-    }
-}
 
 /// One frame: `frame_index`, timestamp, task, state row, action row.
 type FrameRow = (i64, Option<f64>, Option<i64>, Vec<f64>, Vec<f64>);

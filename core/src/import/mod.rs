@@ -34,6 +34,15 @@ pub use state_layout::{LayoutError, StateLayout};
 use store::KeyStore;
 use zarr::{ZARR_MARKERS, dir_is_zarr, zip_names_are_zarr};
 
+/// The error of a dataset array (`data/state`, `data/demo_3/actions`, ...) that is missing,
+/// malformed or does not fit: the importers' one constructor of it.
+fn bad(key: &str, message: impl Into<String>) -> EpisodeErrorKind {
+    EpisodeErrorKind::BadArray {
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
 /// How datasets are read into episodes.
 #[derive(Debug, Clone, Default)]
 pub struct ImportOptions {
@@ -251,15 +260,11 @@ pub(crate) fn poses_and_gripper(
     action: (&str, Option<&NpyArray>),
     options: &ImportOptions,
 ) -> Result<(Vec<Matrix4<f64>>, Vec<f64>), EpisodeErrorKind> {
-    let layout_error = |key: &str, message: String| EpisodeErrorKind::BadArray {
-        key: key.into(),
-        message,
-    };
     let Some(state_layout) = &options.state_layout else {
         let columns = state
             .1
             .map_or("no state".to_owned(), |a| format!("{:?}", a.shape));
-        return Err(layout_error(
+        return Err(bad(
             state.0,
             format!(
                 "the state's layout is not declared (rows {columns}); give --state-layout, e.g. pos3,quat_xyzw4,gripper1 (see docs/importers.md)"
@@ -267,7 +272,7 @@ pub(crate) fn poses_and_gripper(
         ));
     };
     if !state_layout.has_pose() {
-        return Err(layout_error(
+        return Err(bad(
             state.0,
             format!("layout `{state_layout}` declares no end-effector position (`pos3`)"),
         ));
@@ -275,12 +280,12 @@ pub(crate) fn poses_and_gripper(
     let checked = |(key, array): (&str, Option<&NpyArray>),
                    layout: &StateLayout|
      -> Result<Vec<f64>, EpisodeErrorKind> {
-        let array = array
-            .ok_or_else(|| layout_error(key, format!("missing, but layout `{layout}` reads it")))?;
+        let array =
+            array.ok_or_else(|| bad(key, format!("missing, but layout `{layout}` reads it")))?;
         let (columns, values) = dp3::rows_f64(key, array)?;
         layout
             .check_fits(columns)
-            .map_err(|e| layout_error(key, e.to_string()))?;
+            .map_err(|e| bad(key, e.to_string()))?;
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
             return Err(EpisodeErrorKind::NonFinite {
                 key: key.into(),
@@ -298,7 +303,7 @@ pub(crate) fn poses_and_gripper(
             Some(Ok(pose)) => poses.push(pose),
             Some(Err(message)) => return Err(EpisodeErrorKind::BadPose { frame, message }),
             None => {
-                return Err(layout_error(
+                return Err(bad(
                     state.0,
                     format!("layout `{state_layout}` declares no position"),
                 ));
@@ -307,7 +312,7 @@ pub(crate) fn poses_and_gripper(
     }
     let gripper = match (state_layout.has_gripper(), &options.action_layout) {
         (true, Some(action_layout)) if action_layout.has_gripper() => {
-            return Err(layout_error(
+            return Err(bad(
                 action.0,
                 format!(
                     "both layouts declare a gripper (`{state_layout}` and `{action_layout}`); declare it once"
@@ -325,7 +330,7 @@ pub(crate) fn poses_and_gripper(
                 .collect()
         }
         (false, _) => {
-            return Err(layout_error(
+            return Err(bad(
                 state.0,
                 format!(
                     "no gripper: layout `{state_layout}` declares none; add gripper1 or gripper_pm1 to --state-layout, or give --action-layout (e.g. skip6,gripper_pm1)"

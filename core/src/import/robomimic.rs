@@ -23,19 +23,13 @@ use hdf5_pure::{AttrValue, File, Group};
 use nalgebra::Matrix4;
 use serde_json::Value;
 
+use super::bad;
 use super::depth_cloud::{CameraSpec, even_subsets};
 use super::state_layout::StateLayout;
 use super::{ImportOptions, Imported};
 use crate::episode::npy::{ArrayData, NpyArray, write_npy};
 use crate::episode::{Episode, EpisodeParts};
 use crate::error::{EpisodeError, EpisodeErrorKind};
-
-fn bad(key: &str, message: impl Into<String>) -> EpisodeErrorKind {
-    EpisodeErrorKind::BadArray {
-        key: key.into(),
-        message: message.into(),
-    }
-}
 
 /// A robomimic / LIBERO file, opened.
 pub struct RobomimicFile {

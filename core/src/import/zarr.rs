@@ -11,6 +11,7 @@ use std::path::Path;
 
 use serde_json::Value;
 
+use super::bad;
 use super::blosc;
 use super::store::KeyStore;
 use crate::episode::npy::{ArrayData, NpyArray, NpyHeader, decode_npy_data};
@@ -18,13 +19,6 @@ use crate::error::EpisodeErrorKind;
 
 /// The largest array (and chunk) read, 16 GiB: a corrupt shape allocates nothing.
 const MAX_ARRAY_BYTES: u64 = 1 << 34;
-
-fn bad(key: &str, message: impl Into<String>) -> EpisodeErrorKind {
-    EpisodeErrorKind::BadArray {
-        key: key.into(),
-        message: message.into(),
-    }
-}
 
 /// Whether a zip archive's entry names are a zarr group's (a `.zgroup` or `.zarray` anywhere).
 #[must_use]
