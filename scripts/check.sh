@@ -43,6 +43,11 @@ UMR_ROBOSUITE_PYTHON="$(integrations/robosuite/setup.sh)"
 export UMR_ROBOSUITE_PYTHON
 echo "robosuite python: $UMR_ROBOSUITE_PYTHON"
 
+# The Ray integration's venv (integrations/ray/setup.sh: the pinned ray package).
+UMR_RAY_PYTHON="$(integrations/ray/setup.sh)"
+export UMR_RAY_PYTHON
+echo "ray python: $UMR_RAY_PYTHON"
+
 step "cargo fmt --check"
 cargo fmt --all -- --check
 

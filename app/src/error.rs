@@ -69,6 +69,9 @@ pub enum AppError {
     #[cfg(not(target_arch = "wasm32"))]
     #[error("rerun: {0}")]
     Rerun(String),
+    /// A batch run finished with inputs that failed (the summary lists them).
+    #[error("{0}")]
+    BatchFailed(String),
     /// JSON serialisation failed.
     #[error("cannot serialise JSON: {0}")]
     Json(#[from] serde_json::Error),

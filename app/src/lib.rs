@@ -4,6 +4,8 @@
 //! `main.rs` and `umr_web` stay thin wrappers.
 
 #[cfg(not(target_arch = "wasm32"))]
+pub mod batch;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod cli;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod commands;

@@ -7,8 +7,11 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::Parser as _;
-use umr_app::cli::{Cli, Command, parse_size};
+use umr_app::AppError;
+use umr_app::batch::{BatchEvent, Status};
+use umr_app::cli::{Cli, Command, ManifestAction, parse_size};
 use umr_app::commands;
+use umr_app::commands::dataset_run::{self, DatasetRun, Planned};
 use umr_app::commands::rerun_stream::{self, RerunTarget};
 use umr_app::progress::Progress;
 use umr_app::sample::sample_path;
@@ -66,22 +69,17 @@ fn run(cli: Cli) -> Result<String> {
             let (file, out, request) = args.request()?;
             commands::render::render(&file, &out, &request)?
         }
-        Some(Command::Segment(args)) => {
-            let progress = Progress::new("segmenting", "frames");
-            commands::segment::run(&args.try_into()?, &mut |done, total| {
-                progress.update(done, total);
-            })?
-        }
-        Some(Command::Augment(args)) => {
-            let stop = umr_app::cli::stop_on_ctrl_c();
-            let progress = Progress::new("augmenting", "episodes");
-            commands::augment::run(
-                &args.try_into()?,
-                &mut |done, total| progress.update(done, total),
-                &stop,
-            )?
-        }
-        Some(Command::Convert(args)) => commands::convert(&args.try_into()?)?,
+        Some(Command::Segment(args)) => segment(args)?,
+        Some(Command::Augment(args)) => augment(args)?,
+        Some(Command::Convert(args)) => match args.plan()? {
+            Planned::One(options) => commands::convert(&options)?,
+            Planned::Dataset(run) => run_dataset(&run, "converting")?,
+        },
+        Some(Command::Manifest(args)) => match args.action {
+            ManifestAction::Merge { inputs, out, json } => {
+                commands::manifest::merge(&out, &inputs, json)?
+            }
+        },
         Some(Command::Train(args)) => {
             let stop = umr_app::cli::stop_on_ctrl_c();
             let progress = Progress::new("training", "steps");
@@ -106,6 +104,78 @@ fn run(cli: Cli) -> Result<String> {
             commands::drive::run(&args.try_into()?, &stop)?
         }
     })
+}
+
+fn segment(args: umr_app::cli::SegmentArgs) -> Result<String> {
+    Ok(match args.plan()? {
+        Planned::One(options) => {
+            let progress = Progress::new("segmenting", "frames");
+            commands::segment::run(&options, &mut |done, total| {
+                progress.update(done, total);
+            })?
+        }
+        Planned::Dataset(run) => run_dataset(&run, "segmenting")?,
+    })
+}
+
+fn augment(args: umr_app::cli::AugmentArgs) -> Result<String> {
+    Ok(match args.plan()? {
+        Planned::One(options) => {
+            let stop = umr_app::cli::stop_on_ctrl_c();
+            let progress = Progress::new("augmenting", "episodes");
+            commands::augment::run(
+                &options,
+                &mut |done, total| progress.update(done, total),
+                &stop,
+            )?
+        }
+        Planned::Dataset(run) => run_dataset(&run, "augmenting")?,
+    })
+}
+
+/// A dataset run with one progress bar over its inputs, a log line per input (on a terminal,
+/// only the failures), and a non-zero exit when any input failed.
+fn run_dataset(run: &DatasetRun, label: &'static str) -> Result<String> {
+    let stop = umr_app::cli::stop_on_ctrl_c();
+    let progress = Progress::new(label, "inputs");
+    let summary = dataset_run::run(
+        run,
+        &mut |event| match event {
+            BatchEvent::Planned { total, .. } => progress.update(0, total),
+            BatchEvent::Finished {
+                done,
+                total,
+                line,
+                skipped,
+            } => {
+                progress.update(done, total);
+                let text = dataset_run::progress_line(done, total, line, skipped);
+                if line.status == Status::Failed || !progress.is_drawn() {
+                    progress.log(&text);
+                }
+            }
+        },
+        &stop,
+    )?;
+    drop(progress);
+    let text = if run.json {
+        serde_json::to_string_pretty(&summary)?
+    } else {
+        summary.text()
+    };
+    if summary.failed.is_empty() {
+        return Ok(text);
+    }
+    if run.json {
+        println!("{text}");
+        return Err(AppError::BatchFailed(format!(
+            "{} input(s) failed (listed in {})",
+            summary.failed.len(),
+            summary.manifest
+        ))
+        .into());
+    }
+    Err(AppError::BatchFailed(text).into())
 }
 
 fn main() -> ExitCode {

@@ -28,6 +28,23 @@ impl Progress {
     }
 }
 
+impl Progress {
+    /// Whether the bar is drawn (stderr is a terminal).
+    #[must_use]
+    pub fn is_drawn(&self) -> bool {
+        !self.bar.is_hidden()
+    }
+
+    /// Print `line` on stderr, above the bar when it is drawn.
+    pub fn log(&self, line: &str) {
+        if self.is_drawn() {
+            self.bar.println(line);
+        } else {
+            eprintln!("umr: {line}");
+        }
+    }
+}
+
 impl Drop for Progress {
     /// Leave the final state on the screen.
     fn drop(&mut self) {

@@ -7,17 +7,23 @@ use clap::Args;
 use umr_core::des::DesConfig;
 use umr_core::robot::safety::SafetyLimits;
 
+use super::batch_args::BatchArgs;
 use super::flag_error;
 use super::values::CompressionArg;
 use crate::AppError;
-use crate::commands::augment::AugmentOptions;
+use crate::batch::{InputKind, is_batch};
+use crate::commands::augment::{AugmentOptions, seed_in_name};
+use crate::commands::dataset_run::{DatasetJob, DatasetRun, Planned};
 use crate::commands::sim_check::ValidateOptions;
 
 /// Arguments of `umr augment`.
 #[derive(Debug, Args)]
 pub struct AugmentArgs {
-    /// Episode NPZ (with a `foreground` or `labels` layer, else the teacher runs first).
-    pub file: PathBuf,
+    /// Episode NPZ (with a `foreground` or `labels` layer, else the teacher runs first); or a
+    /// dataset: directories, quoted globs or several files, each source augmented into
+    /// OUT/<its relative path without .npz>/.
+    #[arg(required = true, value_name = "FILE|DIR|GLOB")]
+    pub files: Vec<PathBuf>,
     /// Episodes to write.
     #[arg(long, default_value_t = 10)]
     pub count: usize,
@@ -30,7 +36,8 @@ pub struct AugmentArgs {
     /// Largest yaw (rad) about the vertical axis through an object.
     #[arg(long, default_value_t = 0.5)]
     pub yaw_rad: f64,
-    /// Output folder (gets <stem>_des_<i>.npz and des.json).
+    /// Output folder (gets <stem>_des_<i>.npz and des.json); for a dataset, the folder of
+    /// one such folder per source.
     #[arg(long)]
     pub out: PathBuf,
     /// Zip compression of the episodes (stored: faster to write, larger files).
@@ -57,22 +64,47 @@ pub struct AugmentArgs {
     /// Seconds to wait for the simulator.
     #[arg(long, default_value_t = 20.0, requires = "validate")]
     pub timeout_s: f64,
+    /// Dataset runs.
+    #[command(flatten)]
+    pub batch: BatchArgs,
 }
 
-/// The seed in a recorder's file name `<task>_s<seed>.npz`.
-fn seed_in_name(path: &std::path::Path) -> Option<u32> {
-    let stem = path.file_stem()?.to_str()?;
-    let (_, digits) = stem.rsplit_once("_s")?;
-    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
+impl AugmentArgs {
+    /// One source, or a dataset run (one simulator: with --validate, one source at a time).
+    ///
+    /// # Errors
+    /// An invalid setting.
+    pub fn plan(mut self) -> Result<Planned<AugmentOptions>, AppError> {
+        if !(self.batch.given() || is_batch(&self.files, InputKind::Episodes)) {
+            return AugmentOptions::try_from(self).map(Planned::One);
+        }
+        let (files, mut batch) = (self.files.clone(), self.batch.clone());
+        let seed_from_names = self.validate.is_some() && self.source_seed.is_none();
+        if seed_from_names {
+            // Each source's own, from its name (checked per source).
+            self.source_seed = Some(0);
+        }
+        if self.validate.is_some() {
+            batch.jobs = Some(1);
+        }
+        let options = AugmentOptions::try_from(self)?;
+        Ok(Planned::Dataset(Box::new(DatasetRun {
+            settings: batch.settings("augment", options.out.clone())?,
+            job: DatasetJob::Augment {
+                options,
+                seed_from_names,
+            },
+            inputs: files,
+            json: false,
+        })))
     }
-    digits.parse().ok()
 }
 
 impl TryFrom<AugmentArgs> for AugmentOptions {
     type Error = AppError;
 
     fn try_from(args: AugmentArgs) -> Result<Self, AppError> {
+        let input = args.files.first().cloned().unwrap_or_default();
         let mut config = DesConfig {
             translate_m: args.translate_m,
             yaw_rad: args.yaw_rad,
@@ -84,10 +116,10 @@ impl TryFrom<AugmentArgs> for AugmentOptions {
                 let timeout = super::robot_args::motion_flags(args.time_scale, args.timeout_s)?;
                 let source_seed = match args.source_seed {
                     Some(seed) => seed,
-                    None => seed_in_name(&args.file).ok_or_else(|| {
+                    None => seed_in_name(&input).ok_or_else(|| {
                         AppError::InvalidArgument(format!(
                             "--validate needs --source-seed: {} does not end in _s<seed>",
-                            args.file.display()
+                            input.display()
                         ))
                     })?,
                 };
@@ -104,7 +136,7 @@ impl TryFrom<AugmentArgs> for AugmentOptions {
             None => None,
         };
         Ok(Self {
-            input: args.file,
+            input,
             count: args.count,
             seed: args.seed,
             config,
@@ -113,21 +145,5 @@ impl TryFrom<AugmentArgs> for AugmentOptions {
             force: args.force,
             validate,
         })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use std::path::Path;
-
-    use super::seed_in_name;
-
-    #[test]
-    fn the_recorders_names_give_their_seed() {
-        assert_eq!(seed_in_name(Path::new("runs/lift_s7.npz")), Some(7));
-        assert_eq!(seed_in_name(Path::new("stackon_s120.npz")), Some(120));
-        assert_eq!(seed_in_name(Path::new("lift_s.npz")), None);
-        assert_eq!(seed_in_name(Path::new("lift_s7x.npz")), None);
-        assert_eq!(seed_in_name(Path::new("episode.npz")), None);
     }
 }

@@ -6,9 +6,12 @@ use clap::Args;
 use umr_core::episode::hand::{HandOptions, HandOrder, VirtualGripperConfig};
 use umr_core::import::StateLayout;
 
+use super::batch_args::BatchArgs;
 use super::values::CompressionArg;
 use crate::AppError;
+use crate::batch::{InputKind, is_batch};
 use crate::commands::convert::ConvertOptions;
+use crate::commands::dataset_run::{DatasetJob, DatasetRun, Planned};
 
 /// Arguments of `umr convert`.
 #[derive(Debug, Args)]
@@ -70,6 +73,38 @@ pub struct ConvertArgs {
     /// Replace an existing output file.
     #[arg(long)]
     pub force: bool,
+    /// Dataset runs: a directory of episode and dataset files (or a quoted glob) converted
+    /// into OUT at their relative paths.
+    #[command(flatten)]
+    pub batch: BatchArgs,
+}
+
+impl ConvertArgs {
+    /// One file or dataset, or a batch over a directory or glob of them.
+    ///
+    /// # Errors
+    /// An invalid setting; `--layers-from` or `--truth` (which belong to one episode) in a
+    /// batch.
+    pub fn plan(self) -> Result<Planned<ConvertOptions>, AppError> {
+        let inputs = vec![self.input.clone()];
+        if !(self.batch.given() || is_batch(&inputs, InputKind::Datasets)) {
+            return ConvertOptions::try_from(self).map(Planned::One);
+        }
+        let batch = self.batch.clone();
+        let options = ConvertOptions::try_from(self)?;
+        if options.layers_from.is_some() || options.truth.is_some() {
+            return Err(AppError::InvalidArgument(
+                "--layers-from and --truth belong to one episode, not to a directory or glob"
+                    .into(),
+            ));
+        }
+        Ok(Planned::Dataset(Box::new(DatasetRun {
+            settings: batch.settings("convert", options.output.clone())?,
+            job: DatasetJob::Convert(options),
+            inputs,
+            json: false,
+        })))
+    }
 }
 
 impl TryFrom<ConvertArgs> for ConvertOptions {
@@ -115,6 +150,7 @@ impl TryFrom<ConvertArgs> for ConvertOptions {
             layers_from: args.layers_from,
             truth: args.truth,
             force: args.force,
+            into_dir: false,
         })
     }
 }

@@ -7,8 +7,10 @@
 //! the flag that set them (`--yaw-rad must be a finite angle >= 0, not -1`).
 
 mod augment_args;
+mod batch_args;
 mod camera_args;
 mod convert_args;
+mod manifest_args;
 mod ply_args;
 mod policy_args;
 mod render_args;
@@ -26,8 +28,10 @@ use umr_core::ConfigError;
 use umr_core::geometry::horizon::DEFAULT_HORIZON;
 
 pub use augment_args::AugmentArgs;
+pub use batch_args::BatchArgs;
 pub use camera_args::CameraArgs;
 pub use convert_args::ConvertArgs;
+pub use manifest_args::{ManifestAction, ManifestArgs};
 pub use ply_args::ExportPlyArgs;
 pub use policy_args::{EvalArgs, InferArgs, PolicySize, TrainArgs};
 pub use render_args::{RenderArgs, parse_ghosts, parse_size};
@@ -63,8 +67,10 @@ pub enum Command {
     /// Multiply a demonstration with the Data-Efficient Strategy: perturbed objects, edited
     /// interactions, regenerated free-space motion; writes the episodes and des.json.
     Augment(AugmentArgs),
-    /// Validate and rewrite an episode (atomic; never over the input).
+    /// Validate and rewrite an episode, or import a dataset (atomic; never over the input).
     Convert(ConvertArgs),
+    /// The manifests of dataset runs: merge the shards' into one.
+    Manifest(ManifestArgs),
     /// Write a demonstration (with DES variants and policy predictions) as a Rerun recording.
     ExportRrd(ExportRrdArgs),
     /// Write one frame's cloud as PLY, its colours and per-point layers as vertex properties.

@@ -42,7 +42,8 @@ fn teacher_cache(dir: Option<PathBuf>, none: bool) -> TeacherCache {
 /// Arguments of `umr train`.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// Episode files, or directories of them (`*.npz`, not `*.truth.npz`).
+    /// Episode files, directories of them (`*.npz`, not `*.truth.npz`, recursively) or quoted
+    /// globs (`'data/**/*.npz'`).
     #[arg(required = true)]
     pub data: Vec<PathBuf>,
     /// Checkpoint directory (gets model.safetensors, config.json, loss.csv, loss.png).

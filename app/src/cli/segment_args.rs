@@ -6,16 +6,22 @@ use std::path::PathBuf;
 use clap::Args;
 use umr_core::segmentation::{LabelRoles, TeacherConfig};
 
+use super::batch_args::BatchArgs;
 use super::flag_error;
 use crate::AppError;
+use crate::batch::{InputKind, is_batch};
+use crate::commands::dataset_run::{DatasetJob, DatasetRun, Planned};
 use crate::commands::segment::SegmentOptions;
 
 /// Arguments of `umr segment`.
 #[derive(Debug, Args)]
 pub struct SegmentArgs {
-    /// Episode NPZ.
-    pub file: PathBuf,
-    /// Write the episode with the layers added (atomic; never over the input).
+    /// Episode NPZ; or a dataset: directories, quoted globs (`'data/**/*.npz'`) or several
+    /// files, each segmented into OUT at its relative path.
+    #[arg(required = true, value_name = "FILE|DIR|GLOB")]
+    pub files: Vec<PathBuf>,
+    /// Write the episode with the layers added (atomic; never over the input); for a
+    /// dataset, the output directory.
     #[arg(long, required_unless_present = "eval")]
     pub out: Option<PathBuf>,
     /// Ground truth NPZ with `labels` (T, N): print recall and false-positive rates.
@@ -50,6 +56,40 @@ pub struct SegmentArgs {
     /// slower: for benchmarks).
     #[arg(long)]
     pub every_question: bool,
+    /// Dataset runs.
+    #[command(flatten)]
+    pub batch: BatchArgs,
+}
+
+impl SegmentArgs {
+    /// One episode, or a dataset run.
+    ///
+    /// # Errors
+    /// An invalid setting; `--eval` or no `--out` for a dataset.
+    pub fn plan(self) -> Result<Planned<SegmentOptions>, AppError> {
+        let dataset = self.batch.given() || is_batch(&self.files, InputKind::Episodes);
+        let (files, batch, json) = (self.files.clone(), self.batch.clone(), self.json);
+        let options = SegmentOptions::try_from(self)?;
+        if !dataset {
+            return Ok(Planned::One(options));
+        }
+        if options.eval.is_some() {
+            return Err(AppError::InvalidArgument(
+                "--eval scores one episode against its truth file; a dataset takes --out only"
+                    .into(),
+            ));
+        }
+        let out = options
+            .out
+            .clone()
+            .ok_or_else(|| AppError::InvalidArgument("a dataset needs --out DIR".into()))?;
+        Ok(Planned::Dataset(Box::new(DatasetRun {
+            settings: batch.settings("segment", out)?,
+            job: DatasetJob::Segment(options),
+            inputs: files,
+            json,
+        })))
+    }
 }
 
 impl TryFrom<SegmentArgs> for SegmentOptions {
@@ -63,7 +103,7 @@ impl TryFrom<SegmentArgs> for SegmentOptions {
         };
         config.validate().map_err(|e| flag_error(&e))?;
         Ok(Self {
-            input: args.file,
+            input: args.files.first().cloned().unwrap_or_default(),
             config,
             out: args.out,
             eval: args.eval,

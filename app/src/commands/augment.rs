@@ -100,6 +100,17 @@ impl Timing {
     }
 }
 
+/// The seed in a recorder's file name `<task>_s<seed>.npz`.
+#[must_use]
+pub fn seed_in_name(path: &std::path::Path) -> Option<u32> {
+    let stem = path.file_stem()?.to_str()?;
+    let (_, digits) = stem.rsplit_once("_s")?;
+    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    digits.parse().ok()
+}
+
 /// Connect to the simulator and replay the unedited source, which must succeed.
 fn start_validation<'a>(
     validate: &ValidateOptions,
@@ -234,4 +245,20 @@ pub fn run(
         done as f64 / (edit_s + write_s).max(1e-9),
     );
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::seed_in_name;
+
+    #[test]
+    fn the_recorders_names_give_their_seed() {
+        assert_eq!(seed_in_name(Path::new("runs/lift_s7.npz")), Some(7));
+        assert_eq!(seed_in_name(Path::new("stackon_s120.npz")), Some(120));
+        assert_eq!(seed_in_name(Path::new("lift_s.npz")), None);
+        assert_eq!(seed_in_name(Path::new("lift_s7x.npz")), None);
+        assert_eq!(seed_in_name(Path::new("episode.npz")), None);
+    }
 }

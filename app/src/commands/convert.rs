@@ -19,7 +19,7 @@ use umr_core::import::depth_cloud::CameraSpec;
 use umr_core::import::{ImportOptions, Imported, StateLayout, read_episodes};
 use umr_core::{EpisodeError, EpisodeErrorKind};
 
-use super::output_guard::check_outputs;
+use super::output_guard::{check_outputs, is_inside};
 use crate::AppError;
 
 /// What `convert` does.
@@ -52,6 +52,9 @@ pub struct ConvertOptions {
     pub camera: Option<CameraSpec>,
     /// Replace existing outputs (never an input).
     pub force: bool,
+    /// Write a dataset's episodes into the directory `output` even when it holds one (a batch
+    /// run's outputs are alike for every dataset).
+    pub into_dir: bool,
 }
 
 /// Where the reduced ground truth of `output` goes: `<output stem>.truth.npz` beside it.
@@ -79,7 +82,7 @@ pub fn convert(options: &ConvertOptions) -> Result<String, AppError> {
         outputs.remove(0);
     }
     check_outputs(&inputs, &outputs, options.force)?;
-    if input.is_dir() && inside(output, input) {
+    if input.is_dir() && is_inside(output, input) {
         return Err(AppError::WouldOverwriteSource {
             output: output.display().to_string(),
             input: input.display().to_string(),
@@ -93,7 +96,7 @@ pub fn convert(options: &ConvertOptions) -> Result<String, AppError> {
         camera: options.camera.clone(),
     };
     let mut imported = read_episodes(input, &import)?;
-    if imported.len() > 1 {
+    if imported.len() > 1 || options.into_dir {
         return convert_all(options, imported);
     }
     if output.is_dir() {
@@ -164,18 +167,6 @@ pub fn convert(options: &ConvertOptions) -> Result<String, AppError> {
         let _ = write!(report, "; wrote {}", path.display());
     }
     Ok(report)
-}
-
-/// Whether `path` is `dir` or lies inside it.
-fn inside(path: &Path, dir: &Path) -> bool {
-    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
-    let resolved = parent
-        .map_or_else(|| std::path::absolute("."), std::fs::canonicalize)
-        .map(|p| p.join(path.file_name().unwrap_or_default()));
-    match (resolved, std::fs::canonicalize(dir)) {
-        (Ok(path), Ok(dir)) => path.starts_with(dir),
-        _ => false,
-    }
 }
 
 /// Every episode of a dataset into the directory `options.output`.

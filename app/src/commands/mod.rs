@@ -4,6 +4,7 @@
 
 pub mod augment;
 pub mod convert;
+pub mod dataset_run;
 pub mod drive;
 pub mod eval;
 pub mod export_ply;
@@ -12,6 +13,7 @@ pub mod flow;
 pub mod infer;
 pub mod info;
 pub mod link_motion;
+pub mod manifest;
 pub mod output_guard;
 pub mod render;
 pub mod replay;

@@ -59,41 +59,15 @@ pub struct TrainOptions {
     pub command: String,
 }
 
-/// The episode files among `inputs`: files as given, directories' `*.npz` (not `*.truth.npz`)
-/// in name order.
+/// The episode files among `inputs`: files as given, directories' `*.npz` (not `*.truth.npz`,
+/// recursively) and quoted globs, in relative-path order ([`crate::batch::collect`]).
 ///
 /// # Errors
-/// A directory that cannot be listed, or no episode at all.
+/// A directory that cannot be listed, a glob that does not parse, or no episode at all.
 pub fn episode_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, AppError> {
-    let mut files = Vec::new();
-    for input in inputs {
-        if input.is_dir() {
-            let listing = std::fs::read_dir(input).map_err(|e| {
-                AppError::InvalidArgument(format!(
-                    "{}: cannot list the directory: {e}",
-                    input.display()
-                ))
-            })?;
-            let mut found: Vec<PathBuf> = listing
-                .filter_map(Result::ok)
-                .map(|entry| entry.path())
-                .filter(|p| {
-                    p.extension().is_some_and(|e| e == "npz")
-                        && !p.to_string_lossy().ends_with(".truth.npz")
-                })
-                .collect();
-            found.sort();
-            files.extend(found);
-        } else {
-            files.push(input.clone());
-        }
-    }
-    if files.is_empty() {
-        return Err(AppError::InvalidArgument(
-            "no episode files to train on".into(),
-        ));
-    }
-    Ok(files)
+    let found = crate::batch::collect(inputs, crate::batch::InputKind::Episodes)
+        .map_err(|e| AppError::InvalidArgument(format!("no episode files to train on: {e}")))?;
+    Ok(found.into_iter().map(|input| input.path).collect())
 }
 
 /// What the training data came to: the samples and how each file's foreground was found.

@@ -144,6 +144,13 @@ pub struct Imported {
     pub episode: Episode,
 }
 
+/// Whether the directory `path` is one dataset (a zarr v2 group or a `LeRobot` dataset) rather
+/// than a folder of files: a batch run takes it as one input and does not look inside.
+#[must_use]
+pub fn dir_is_dataset(path: &Path) -> bool {
+    path.join(lerobot::INFO).is_file() || dir_is_zarr(path)
+}
+
 /// The episodes of the file or directory at `path`, as `options` say.
 pub fn read_episodes(path: &Path, options: &ImportOptions) -> Result<Vec<Imported>, EpisodeError> {
     let name = path.display().to_string();
