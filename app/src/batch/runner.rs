@@ -363,3 +363,90 @@ pub fn run_batch(
     summary.seconds = started.elapsed().as_secs_f64();
     Ok(summary)
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+    use rayon::prelude::*;
+
+    use super::{BatchItem, BatchSettings, run_batch};
+    use crate::AppError;
+    use crate::batch::BatchInput;
+
+    #[test]
+    fn at_most_jobs_inputs_are_in_flight_and_their_parallel_work_runs_in_the_shared_pool() {
+        let dir = tempfile::tempdir().unwrap();
+        let items: Vec<BatchItem> = (0..12)
+            .map(|i| {
+                let input = dir.path().join(format!("in_{i}.txt"));
+                std::fs::write(&input, format!("input {i}")).unwrap();
+                BatchItem {
+                    input: BatchInput {
+                        path: input,
+                        relative: format!("in_{i}.txt"),
+                    },
+                    output: dir.path().join(format!("out/in_{i}.txt")),
+                }
+            })
+            .collect();
+        let settings = BatchSettings {
+            command: "test",
+            out_root: dir.path().join("out"),
+            shard: None,
+            jobs: 2,
+            threads: 3,
+            manifest: None,
+        };
+        let (in_flight, most_in_flight) = (AtomicUsize::new(0), AtomicUsize::new(0));
+        let work = |item: &BatchItem| -> Result<(), AppError> {
+            let now = in_flight.fetch_add(1, Ordering::SeqCst) + 1;
+            most_in_flight.fetch_max(now, Ordering::SeqCst);
+            // The per-episode parallelism: it runs in the batch's pool, on its threads.
+            assert_eq!(rayon::current_num_threads(), 3);
+            let sum: u64 = (0..200_000_u64).into_par_iter().map(|x| x % 7).sum();
+            std::thread::sleep(std::time::Duration::from_millis(5));
+            in_flight.fetch_sub(1, Ordering::SeqCst);
+            if item.input.relative == "in_3.txt" {
+                return Err(AppError::InvalidArgument("in_3.txt: bad".into()));
+            }
+            assert!(item.input.relative != "in_4.txt", "a bug");
+            std::fs::write(&item.output, sum.to_string())
+                .map_err(|e| AppError::InvalidArgument(e.to_string()))
+        };
+        let summary = run_batch(
+            &items,
+            items.len(),
+            &settings,
+            &work,
+            &mut |_| {},
+            &AtomicBool::new(false),
+        )
+        .unwrap();
+        assert!(most_in_flight.load(Ordering::SeqCst) <= 2);
+        assert_eq!((summary.done, summary.skipped), (10, 0));
+        let failed: Vec<&str> = summary.failed.iter().map(|(r, _)| r.as_str()).collect();
+        assert_eq!(failed, ["in_3.txt", "in_4.txt"]);
+        assert!(
+            summary.failed[1].1.contains("panicked: a bug"),
+            "{:?}",
+            summary.failed
+        );
+
+        // Stopped before it starts: nothing is done, and the manifest keeps what it held.
+        let stopped = run_batch(
+            &items,
+            items.len(),
+            &settings,
+            &work,
+            &mut |_| {},
+            &AtomicBool::new(true),
+        )
+        .unwrap();
+        assert_eq!((stopped.done, stopped.not_started), (0, 12));
+        let lines = super::read_manifest(&settings.manifest_path())
+            .unwrap()
+            .lines;
+        assert_eq!(lines.len(), 12);
+    }
+}

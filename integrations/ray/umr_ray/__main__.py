@@ -14,15 +14,11 @@ from dataclasses import asdict
 
 import ray
 
-from umr_ray.driver import COMMANDS, run
+from umr_ray.driver import COMMANDS, run, split_umr_flags
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    extra: list[str] = []
-    if "--" in argv:
-        extra = argv[argv.index("--") + 1 :]
-        argv = argv[: argv.index("--")]
+    argv, extra = split_umr_flags(list(sys.argv[1:] if argv is None else argv))
     parser = argparse.ArgumentParser(prog="python -m umr_ray", description=__doc__)
     parser.add_argument("command", choices=COMMANDS)
     parser.add_argument("inputs", nargs="+", help="directories or quoted globs of the dataset")

@@ -25,6 +25,14 @@ def _die_with_parent() -> None:
         pass
 
 
+def split_umr_flags(argv: list[str]) -> tuple[list[str], list[str]]:
+    """A command line's own arguments, and those after `--` that go to umr."""
+    if "--" not in argv:
+        return argv, []
+    at = argv.index("--")
+    return argv[:at], argv[at + 1 :]
+
+
 def umr_argv(
     umr: str,
     command: str,
