@@ -228,4 +228,38 @@ fn augment_over_a_directory_keeps_one_folder_and_des_json_per_source() {
         line.output_sha256,
         Some(sha256_of(&root.join("aug/a/one_s7")).unwrap())
     );
+    // The same options again: all done. Another --count: every source again, with 3 outputs.
+    let again = umr_in(
+        root,
+        &[
+            "augment", "seg", "--out", "aug", "--count", "2", "--seed", "5",
+        ],
+    );
+    let text = String::from_utf8_lossy(&again.stdout);
+    assert!(text.contains("0 done, 3 already done"), "{text}");
+    let more = umr_in(
+        root,
+        &[
+            "augment", "seg", "--out", "aug", "--count", "3", "--seed", "5",
+        ],
+    );
+    let text = String::from_utf8_lossy(&more.stdout);
+    assert!(
+        text.contains("3 done, 0 already done"),
+        "{text}{}",
+        stderr(&more)
+    );
+    assert!(root.join("aug/b/c/one_s7/one_s7_des_2.npz").is_file());
+    // Back to 2: the folder holds 2 variants again, not the earlier run's third.
+    let fewer = umr_in(
+        root,
+        &[
+            "augment", "seg", "--out", "aug", "--count", "2", "--seed", "5",
+        ],
+    );
+    assert!(fewer.status.success(), "{}", stderr(&fewer));
+    assert!(!root.join("aug/b/c/one_s7/one_s7_des_2.npz").exists());
+    assert!(root.join("aug/b/c/one_s7/one_s7_des_1.npz").is_file());
+    let relined = lines_by_input(&root.join("aug/manifest.jsonl"));
+    assert_eq!(relined["a/one_s7.npz"].options_sha256, line.options_sha256);
 }

@@ -19,6 +19,12 @@ fn hex(bytes: &[u8]) -> String {
     })
 }
 
+/// The SHA-256 of `bytes`, lower-case hex.
+#[must_use]
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
+}
+
 /// Whether a file name is one of [`umr_core::fs::write_atomic`]'s temporary files.
 #[must_use]
 pub fn is_temporary(name: &str) -> bool {

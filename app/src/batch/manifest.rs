@@ -42,6 +42,11 @@ pub struct ManifestLine {
     pub output_sha256: Option<String>,
     /// The command (`segment`, `augment`, `convert`).
     pub command: String,
+    /// The SHA-256 of the command's options and umr's version
+    /// ([`super::BatchSettings::options_sha256`]): an output made with other options is not
+    /// done.
+    #[serde(default)]
+    pub options_sha256: String,
     /// How it ended.
     pub status: Status,
     /// Seconds the input took (hashing included).
@@ -264,6 +269,7 @@ mod tests {
             output: output.into(),
             output_sha256: hash.map(Into::into),
             command: "segment".into(),
+            options_sha256: "11".into(),
             status,
             seconds: 1.0,
             error: (status == Status::Failed).then(|| "bad".into()),

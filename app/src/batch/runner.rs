@@ -2,8 +2,8 @@
 //! resumable, in parallel, with a bounded number of episodes in memory.
 //!
 //! - **Resume.** An input is skipped when a manifest in the output directory records it `ok`
-//!   with the same input hash and output path, and the output is there with the recorded
-//!   hash. Anything else (no record, a changed input, a missing or corrupt output, an earlier
+//!   with the same input hash, options hash and output path, and the output is there with the
+//!   recorded hash. Anything else (no record, a changed input, a missing or corrupt output, an earlier
 //!   failure) is done again, over whatever an interrupted run left.
 //! - **Parallelism.** `jobs` inputs are worked on at once, each inside one rayon pool of
 //!   `threads` threads, which the per-episode parallelism (the segmentation teacher's) shares:
@@ -44,6 +44,9 @@ pub struct BatchSettings {
     pub threads: usize,
     /// The manifest to write; default [`BatchSettings::manifest_path`].
     pub manifest: Option<PathBuf>,
+    /// The SHA-256 of everything that shapes an output besides its input: the command's
+    /// options and umr's version. A record made with other options does not count as done.
+    pub options_sha256: String,
 }
 
 impl BatchSettings {
@@ -204,6 +207,7 @@ fn process(
         output: output.clone(),
         output_sha256: None,
         command: settings.command.into(),
+        options_sha256: settings.options_sha256.clone(),
         status: Status::Failed,
         seconds: 0.0,
         error: None,
@@ -213,7 +217,10 @@ fn process(
         line.input_sha256 = sha256_of(&item.input.path)?;
         let done_before = earlier.get(&item.input.relative).and_then(|records| {
             records.iter().rev().find(|r| {
-                r.input_sha256 == line.input_sha256 && r.output == output && r.output_verifies()
+                r.input_sha256 == line.input_sha256
+                    && r.options_sha256 == settings.options_sha256
+                    && r.output == output
+                    && r.output_verifies()
             })
         });
         if let Some(record) = done_before {
@@ -397,6 +404,7 @@ mod tests {
             jobs: 2,
             threads: 3,
             manifest: None,
+            options_sha256: "options".into(),
         };
         let (in_flight, most_in_flight) = (AtomicUsize::new(0), AtomicUsize::new(0));
         let work = |item: &BatchItem| -> Result<(), AppError> {

@@ -69,6 +69,8 @@ impl BatchArgs {
             jobs: self.jobs.unwrap_or(threads.min(8)),
             threads,
             manifest: self.manifest.clone(),
+            // Set by the dataset run from its job's options.
+            options_sha256: String::new(),
         })
     }
 }

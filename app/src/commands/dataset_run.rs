@@ -10,7 +10,8 @@
 //! | convert | `a/b.hdf5`, `a/b.zarr`, a `LeRobot` directory `a/b` | `a/b/episode_000.npz` … |
 //!
 //! Each input runs the single-file command with the same options, its output replacing what
-//! an interrupted run left there (the manifest says which outputs are done, see
+//! an interrupted run left there (an augment folder's earlier variants and `des.json` are
+//! removed first) (the manifest says which outputs are done, see
 //! [`crate::batch::runner`]); an output directory inside an input directory is refused.
 
 use std::path::PathBuf;
@@ -21,6 +22,7 @@ use super::convert::ConvertOptions;
 use super::output_guard::is_inside;
 use super::segment::SegmentOptions;
 use crate::AppError;
+use crate::batch::content_hash::sha256_hex;
 use crate::batch::inputs::roots;
 use crate::batch::{
     BatchEvent, BatchInput, BatchItem, BatchSettings, BatchSummary, InputKind, ManifestLine,
@@ -93,6 +95,55 @@ impl DatasetJob {
         }
     }
 
+    /// The SHA-256 of umr's version, the command and its options with the input, the output
+    /// and `--force` left out: what an output was made with, so that a rerun with other
+    /// options (another `--count`, other `--offsets`) redoes every input.
+    #[must_use]
+    pub fn options_sha256(&self) -> String {
+        let options = match self {
+            Self::Segment(options) => format!(
+                "{:?}",
+                SegmentOptions {
+                    input: PathBuf::new(),
+                    out: None,
+                    force: false,
+                    json: false,
+                    ..options.clone()
+                }
+            ),
+            Self::Augment {
+                options,
+                seed_from_names,
+            } => format!(
+                "{:?} {seed_from_names}",
+                AugmentOptions {
+                    input: PathBuf::new(),
+                    out: PathBuf::new(),
+                    force: false,
+                    ..options.clone()
+                }
+            ),
+            Self::Convert(options) => format!(
+                "{:?}",
+                ConvertOptions {
+                    input: PathBuf::new(),
+                    output: PathBuf::new(),
+                    force: false,
+                    into_dir: false,
+                    ..options.clone()
+                }
+            ),
+        };
+        sha256_hex(
+            format!(
+                "umr {} {} {options}",
+                env!("CARGO_PKG_VERSION"),
+                self.command()
+            )
+            .as_bytes(),
+        )
+    }
+
     fn output(&self, settings: &BatchSettings, input: &BatchInput) -> PathBuf {
         let mirrored = match self {
             Self::Convert(_) if !is_episode_file(input) => input.relative_stem(),
@@ -126,6 +177,7 @@ impl DatasetJob {
                     force: true,
                     ..options.clone()
                 };
+                remove_earlier_variants(&options.input, &options.out);
                 if let (Some(validate), true) = (&mut options.validate, *seed_from_names) {
                     validate.source_seed = seed_in_name(&options.input).ok_or_else(|| {
                         AppError::InvalidArgument(format!(
@@ -148,6 +200,30 @@ impl DatasetJob {
                 };
                 super::convert(&options).map(drop)
             }
+        }
+    }
+}
+
+/// Remove what an earlier augment of `source` left in its output folder (`des.json`,
+/// `<stem>_des_<i>.npz`), so that a redone folder holds this run's variants only (a run with a
+/// smaller `--count` would leave the earlier run's extra ones).
+fn remove_earlier_variants(source: &std::path::Path, folder: &std::path::Path) {
+    let stem = source
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let prefix = format!("{stem}_des_");
+    let Ok(listing) = std::fs::read_dir(folder) else {
+        return;
+    };
+    for entry in listing.filter_map(Result::ok) {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let variant = name
+            .strip_prefix(&prefix)
+            .and_then(|rest| rest.strip_suffix(".npz"))
+            .is_some_and(|i| !i.is_empty() && i.bytes().all(|b| b.is_ascii_digit()));
+        if variant || name == "des.json" {
+            let _ = std::fs::remove_file(entry.path());
         }
     }
 }
@@ -197,10 +273,14 @@ pub fn run(
 ) -> Result<BatchSummary, AppError> {
     let (items, in_dataset) = plan(run)?;
     let job = &run.job;
+    let settings = BatchSettings {
+        options_sha256: job.options_sha256(),
+        ..run.settings.clone()
+    };
     run_batch(
         &items,
         in_dataset,
-        &run.settings,
+        &settings,
         &|item| job.work(item),
         events,
         stop,
