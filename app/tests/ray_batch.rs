@@ -11,6 +11,7 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::time::{Duration, Instant};
 
 use serde_json::Value;
 use umr_app::batch::Status;
@@ -69,7 +70,7 @@ fn a_worker_killed_mid_run_is_retried_and_the_dataset_completes_once() {
         temp.path().join("killed.json"),
         temp.path().join("report.json"),
     );
-    let status = Command::new(ray_python())
+    let mut driver = Command::new(ray_python())
         .args(["-m", "umr_ray.local", "segment"])
         .arg(&data)
         .arg("--out")
@@ -87,8 +88,21 @@ fn a_worker_killed_mid_run_is_retried_and_the_dataset_completes_once() {
         .arg("--report")
         .arg(&report)
         .current_dir(temp.path())
-        .status()
+        .spawn()
         .expect("run the Ray driver");
+    // A cluster that never finishes fails the test in minutes, not at CI's limit.
+    let deadline = Instant::now() + Duration::from_mins(5);
+    let status = loop {
+        if let Some(status) = driver.try_wait().unwrap() {
+            break status;
+        }
+        if Instant::now() > deadline {
+            let _ = driver.kill();
+            let _ = driver.wait();
+            panic!("the Ray run did not finish in 5 minutes");
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
     assert!(status.success());
     let report: Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     assert_eq!(report["ok"], true, "{report:#}");
