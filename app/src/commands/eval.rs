@@ -2,7 +2,10 @@
 //! demonstration's own chunks ([`umr_core::policy::evaluation`]): Ego translation error (mean
 //! over k and at the last step, cm), rotation error (deg), gripper accuracy, World–Ego
 //! consistency, and `PriorSeg`'s intersection over union with the teacher's foreground (the file's `foreground`
-//! layer, else the teacher runs) and with the `labels` layer's manipulated object when present.
+//! layer, else the teacher runs) and with the `labels` layer's manipulated object when present;
+//! the translation error and gripper accuracy also before and from the demonstration's first
+//! grasp (`before_grasp`, `from_grasp`; in the text, "pre-grasp cm" and "post-grasp cm" with
+//! each phase's frame count).
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -10,7 +13,7 @@ use std::path::PathBuf;
 use umr_core::episode::layer_names::LABELS;
 use umr_core::episode::read_npz_file;
 use umr_core::policy::checkpoint::load;
-use umr_core::policy::evaluation::{PolicyScores, evaluate_policy};
+use umr_core::policy::evaluation::{PhaseScores, PolicyScores, evaluate_policy};
 
 use super::teacher_cache::TeacherCache;
 use crate::AppError;
@@ -73,11 +76,13 @@ pub fn run(options: &EvalOptions) -> Result<String, AppError> {
         return Ok(serde_json::to_string_pretty(&json)?);
     }
     let mut out = format!(
-        "{:<32} {:>6} {:>10} {:>10} {:>9} {:>8} {:>12} {:>9} {:>9}\n",
+        "{:<32} {:>6} {:>10} {:>10} {:>14} {:>14} {:>9} {:>8} {:>12} {:>9} {:>9}\n",
         "file",
         "frames",
         "trans cm",
         "final cm",
+        "pre-grasp cm",
+        "post-grasp cm",
         "rot deg",
         "gripper",
         "consist. mm",
@@ -85,13 +90,23 @@ pub fn run(options: &EvalOptions) -> Result<String, AppError> {
         "IoU lab"
     );
     let cell = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.2}"));
+    // A phase's mean translation error (cm) and its frames, "-" for a phase with none.
+    let phase_cell = |p: &PhaseScores| {
+        if p.frames == 0 {
+            "-".to_string()
+        } else {
+            format!("{:.2} ({})", p.translation_error_m * 100.0, p.frames)
+        }
+    };
     for (file, s) in &results {
         let PolicyScores { frames, .. } = *s;
         let _ = writeln!(
             out,
-            "{file:<32} {frames:>6} {:>10.2} {:>10.2} {:>9.2} {:>7.1}% {:>12.2} {:>9} {:>9}",
+            "{file:<32} {frames:>6} {:>10.2} {:>10.2} {:>14} {:>14} {:>9.2} {:>7.1}% {:>12.2} {:>9} {:>9}",
             s.translation_error_m * 100.0,
             s.final_translation_error_m * 100.0,
+            phase_cell(&s.before_grasp),
+            phase_cell(&s.from_grasp),
             s.rotation_error_rad.to_degrees(),
             s.gripper_accuracy * 100.0,
             s.consistency_m * 1e3,

@@ -357,6 +357,9 @@ mod tests {
         );
         assert!((0.0..=1.0).contains(&scores["gripper_accuracy"].as_f64().unwrap()));
         assert!(scores.get("prior_seg_iou_labels").is_some(), "{scored}");
+        // The sample grasps at frame 70: frames 0 and 60 come before it, 120 and 180 after.
+        assert_eq!(scores["before_grasp"]["frames"], 2, "{scored}");
+        assert_eq!(scores["from_grasp"]["frames"], 2, "{scored}");
 
         assert_eq!(predicted["latencies_ms"].as_array().unwrap().len(), 2);
 

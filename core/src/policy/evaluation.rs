@@ -3,6 +3,13 @@
 //! error, the gripper's open/closed agreement, the World–Ego consistency of each prediction, and
 //! `PriorSeg`'s intersection over union with the teacher's foreground and, when given, with the
 //! labelled manipulated object.
+//!
+//! The translation and gripper scores are also split at the demonstration's first grasp (the
+//! first frame whose gripper command is ≥ 0.5). Before it the robot reaches for an object the
+//! observation shows, so the chunk is determined by what the policy sees; from it on the robot
+//! carries the object to wherever the demonstrator chose, which one frame need not show (the
+//! shared Lift demonstrations place the cube at spots up to 10 cm apart under one instruction),
+//! so a held-out error there is partly no policy's to remove.
 
 use candle_core::Result;
 
@@ -35,6 +42,65 @@ pub struct PolicyScores {
     pub prior_seg_iou_teacher: Option<f64>,
     /// `PriorSeg` against the labelled manipulated object, pooled.
     pub prior_seg_iou_labels: Option<f64>,
+    /// The frames before the demonstration's first grasp.
+    pub before_grasp: PhaseScores,
+    /// The frames from the first grasp on (all of them are "before" when it never grasps).
+    pub from_grasp: PhaseScores,
+}
+
+/// The translation and gripper scores of the frames of one phase of the demonstration.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct PhaseScores {
+    /// Frames evaluated in the phase.
+    pub frames: usize,
+    /// Ego translation error, mean over the in-episode steps, mean over the frames (m).
+    pub translation_error_m: f64,
+    /// Ego translation error at the last in-episode step, mean over the frames (m).
+    pub final_translation_error_m: f64,
+    /// Share of the phase's in-episode steps whose gripper command matches.
+    pub gripper_accuracy: f64,
+}
+
+/// Sums of one phase, turned into [`PhaseScores`] at the end.
+#[derive(Default)]
+struct PhaseSums {
+    frames: usize,
+    translation_m: f64,
+    final_translation_m: f64,
+    steps: usize,
+    gripper_hits: usize,
+}
+
+impl PhaseSums {
+    #[allow(clippy::cast_precision_loss)]
+    fn scores(&self) -> PhaseScores {
+        let per_frame = |sum: f64| {
+            if self.frames > 0 {
+                sum / self.frames as f64
+            } else {
+                0.0
+            }
+        };
+        PhaseScores {
+            frames: self.frames,
+            translation_error_m: per_frame(self.translation_m),
+            final_translation_error_m: per_frame(self.final_translation_m),
+            gripper_accuracy: if self.steps > 0 {
+                self.gripper_hits as f64 / self.steps as f64
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+/// The first frame whose gripper command is ≥ 0.5 (closed); the frame count when none is.
+#[must_use]
+pub fn first_grasp_frame(gripper: &[f64]) -> usize {
+    gripper
+        .iter()
+        .position(|g| *g >= 0.5)
+        .unwrap_or(gripper.len())
 }
 
 /// The distance (m) between two physical 10-vectors' translations.
@@ -86,6 +152,8 @@ pub fn evaluate_policy(
     let mut scores = PolicyScores::default();
     let (mut steps, mut gripper_hits) = (0usize, 0usize);
     let (mut teacher, mut truth) = ([0usize; 2], [0usize; 2]);
+    let grasp = first_grasp_frame(episode.gripper());
+    let mut phases = [PhaseSums::default(), PhaseSums::default()];
     for t in (0..episode.frames()).step_by(stride.max(1)) {
         let frame_seed = seed.wrapping_add(t as u64);
         let observation = Observation::from_episode(episode, t, config, frame_seed);
@@ -103,9 +171,19 @@ pub fn evaluate_policy(
             continue;
         };
         let distance = |k: usize| translation_error_m(&prediction.ego[k], &targets.ego[k]);
+        let mean_m = valid.iter().map(|&k| distance(k)).sum::<f64>() / valid.len() as f64;
+        let hits = valid
+            .iter()
+            .filter(|&&k| (prediction.ego[k][9] >= 0.5) == (targets.ego[k][9] >= 0.5))
+            .count();
+        let phase = &mut phases[usize::from(t >= grasp)];
+        phase.frames += 1;
+        phase.translation_m += mean_m;
+        phase.final_translation_m += distance(last);
+        phase.steps += valid.len();
+        phase.gripper_hits += hits;
         scores.frames += 1;
-        scores.translation_error_m +=
-            valid.iter().map(|&k| distance(k)).sum::<f64>() / valid.len() as f64;
+        scores.translation_error_m += mean_m;
         scores.final_translation_error_m += distance(last);
         scores.rotation_error_rad += valid
             .iter()
@@ -114,11 +192,8 @@ pub fn evaluate_policy(
             })
             .sum::<f64>()
             / valid.len() as f64;
-        for &k in &valid {
-            steps += 1;
-            gripper_hits +=
-                usize::from((prediction.ego[k][9] >= 0.5) == (targets.ego[k][9] >= 0.5));
-        }
+        steps += valid.len();
+        gripper_hits += hits;
         scores.consistency_m += prediction.consistency.translation_m;
         scores.worst_consistency_m = scores
             .worst_consistency_m
@@ -149,5 +224,36 @@ pub fn evaluate_policy(
     };
     scores.prior_seg_iou_teacher = iou(teacher);
     scores.prior_seg_iou_labels = labels.and_then(|_| iou(truth));
+    scores.before_grasp = phases[0].scores();
+    scores.from_grasp = phases[1].scores();
     Ok(scores)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_first_grasp_is_the_first_closed_command() {
+        assert_eq!(first_grasp_frame(&[0.0, 0.2, 0.5, 1.0, 0.0]), 2);
+        assert_eq!(first_grasp_frame(&[0.0, 0.49]), 2);
+        assert_eq!(first_grasp_frame(&[]), 0);
+    }
+
+    #[test]
+    fn phase_scores_are_means_of_their_own_frames() {
+        let sums = PhaseSums {
+            frames: 2,
+            translation_m: 0.03,
+            final_translation_m: 0.05,
+            steps: 8,
+            gripper_hits: 6,
+        };
+        let scores = sums.scores();
+        assert_eq!(scores.frames, 2);
+        assert!((scores.translation_error_m - 0.015).abs() < 1e-12);
+        assert!((scores.final_translation_error_m - 0.025).abs() < 1e-12);
+        assert!((scores.gripper_accuracy - 0.75).abs() < 1e-12);
+        assert_eq!(PhaseSums::default().scores(), PhaseScores::default());
+    }
 }
