@@ -72,6 +72,17 @@ struct PhaseSums {
 }
 
 impl PhaseSums {
+    /// Both phases' sums together (the whole episode's).
+    fn with(&self, other: &Self) -> Self {
+        Self {
+            frames: self.frames + other.frames,
+            translation_m: self.translation_m + other.translation_m,
+            final_translation_m: self.final_translation_m + other.final_translation_m,
+            steps: self.steps + other.steps,
+            gripper_hits: self.gripper_hits + other.gripper_hits,
+        }
+    }
+
     #[allow(clippy::cast_precision_loss)]
     fn scores(&self) -> PhaseScores {
         let per_frame = |sum: f64| {
@@ -150,7 +161,6 @@ pub fn evaluate_policy(
     let config = policy.config();
     let n = episode.points_per_frame();
     let mut scores = PolicyScores::default();
-    let (mut steps, mut gripper_hits) = (0usize, 0usize);
     let (mut teacher, mut truth) = ([0usize; 2], [0usize; 2]);
     let grasp = first_grasp_frame(episode.gripper());
     let mut phases = [PhaseSums::default(), PhaseSums::default()];
@@ -182,9 +192,6 @@ pub fn evaluate_policy(
         phase.final_translation_m += distance(last);
         phase.steps += valid.len();
         phase.gripper_hits += hits;
-        scores.frames += 1;
-        scores.translation_error_m += mean_m;
-        scores.final_translation_error_m += distance(last);
         scores.rotation_error_rad += valid
             .iter()
             .map(|&k| {
@@ -192,8 +199,6 @@ pub fn evaluate_policy(
             })
             .sum::<f64>()
             / valid.len() as f64;
-        steps += valid.len();
-        gripper_hits += hits;
         scores.consistency_m += prediction.consistency.translation_m;
         scores.worst_consistency_m = scores
             .worst_consistency_m
@@ -210,18 +215,16 @@ pub fn evaluate_policy(
             }
         }
     }
+    let whole = phases[0].with(&phases[1]).scores();
+    scores.frames = whole.frames;
+    scores.translation_error_m = whole.translation_error_m;
+    scores.final_translation_error_m = whole.final_translation_error_m;
+    scores.gripper_accuracy = whole.gripper_accuracy;
     if scores.frames > 0 {
         let frames = scores.frames as f64;
-        scores.translation_error_m /= frames;
-        scores.final_translation_error_m /= frames;
         scores.rotation_error_rad /= frames;
         scores.consistency_m /= frames;
     }
-    scores.gripper_accuracy = if steps > 0 {
-        gripper_hits as f64 / steps as f64
-    } else {
-        0.0
-    };
     scores.prior_seg_iou_teacher = iou(teacher);
     scores.prior_seg_iou_labels = labels.and_then(|_| iou(truth));
     scores.before_grasp = phases[0].scores();
@@ -255,5 +258,18 @@ mod tests {
         assert!((scores.final_translation_error_m - 0.025).abs() < 1e-12);
         assert!((scores.gripper_accuracy - 0.75).abs() < 1e-12);
         assert_eq!(PhaseSums::default().scores(), PhaseScores::default());
+        let whole = sums
+            .with(&PhaseSums {
+                frames: 1,
+                translation_m: 0.06,
+                final_translation_m: 0.01,
+                steps: 2,
+                gripper_hits: 2,
+            })
+            .scores();
+        assert_eq!(whole.frames, 3);
+        assert!((whole.translation_error_m - 0.03).abs() < 1e-12);
+        assert!((whole.final_translation_error_m - 0.02).abs() < 1e-12);
+        assert!((whole.gripper_accuracy - 0.8).abs() < 1e-12);
     }
 }
