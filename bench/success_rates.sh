@@ -5,7 +5,9 @@
 # source (made in memory by `umr train --des`), and drive each through `umr robot --no-sim
 # --use-sim-time` on $EPISODES seeded episodes (seeds 5000 ..) with the objects placed in a
 # square of half-width $HALF_RANGE_M (wider than the demonstrations cover). Writes one table,
-# with the date and the wall time, to $OUT/table.md and prints it.
+# with the date and the wall time, to $OUT/table.md and prints it: per policy the successes,
+# the episodes in which the object was ever grasped, and the median closest approach of the grip
+# site to the object in the episodes that never grasped it (the simulator's `progress`).
 #
 # Usage: bench/success_rates.sh [TASK] [extra umr drive flags...]
 # Environment (defaults: the full evaluation, hours on two cores):
@@ -80,9 +82,14 @@ eps = r["episodes"]
 ok = r["succeeded"]
 p50, p99 = r["latency_ms"]["p50"], r["latency_ms"]["p99"]
 refused = sum(1 for e in eps if e.get("refused"))
+progress = [e["progress"] for e in eps if isinstance(e.get("progress"), dict)]
+grasped = f"{sum(1 for p in progress if p.get('grasped'))}/{len(progress)}" if progress else "-"
+missed = sorted(p["closest_m"] for p in progress
+                if not p.get("grasped") and isinstance(p.get("closest_m"), (int, float)))
+closest = f"{100 * missed[len(missed) // 2]:.1f}" if missed else "-"
 fmt = lambda v: "-" if v is None else f"{v:.1f}"
-print(f"| {n} | {d} | {ok}/{len(eps)} | {100 * ok / max(len(eps), 1):.0f} % | {refused} | "
-      f"{fmt(p50)} / {fmt(p99)} | {train_s} |")
+print(f"| {n} | {d} | {ok}/{len(eps)} | {100 * ok / max(len(eps), 1):.0f} % | {grasped} | "
+      f"{closest} | {refused} | {fmt(p50)} / {fmt(p99)} | {train_s} |")
 ' "$report" "$n" "$d" "${train_s[$n,$d]:--}")"
         echo "$row" >&2
         rows+="$row"$'\n'
@@ -94,8 +101,8 @@ wall_s=$(( $(date +%s) - started ))
         "$max_chunks chunks each; trained $steps steps × batch $batch, seed 0;" \
         "drive flags: ${*:-none}. $(date -u +%Y-%m-%d), wall time $wall_s s."
     echo
-    echo "| demos | DES per demo | succeeded | rate | episodes ended by a refusal | latency p50 / p99 (ms) | training (s) |"
-    echo "|---|---|---|---|---|---|---|"
+    echo "| demos | DES per demo | succeeded | rate | grasped | closest approach when never grasped, median (cm) | episodes ended by a refusal | latency p50 / p99 (ms) | training (s) |"
+    echo "|---|---|---|---|---|---|---|---|---|"
     printf '%s' "$rows"
 } > "$table"
 cat "$table"

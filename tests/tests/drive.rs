@@ -2,7 +2,8 @@
 //! `umr robot --no-sim`) reports its pose and its view (the bundled sample's first frame on
 //! `/umr/points`); the bundled policy predicts from that view, and the robot receives, chunk by
 //! chunk, the first K actions of the Ego chunk re-anchored at its pose: the same actions a
-//! direct prediction on the same observation gives. A view in another frame than the robot's
+//! direct prediction on the same observation gives; the episode's `progress` the robot reports
+//! is in the report. A view in another frame than the robot's
 //! pose is refused by name.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -60,6 +61,12 @@ fn robot(
         pose,
     }
     .to_json();
+    // A simulator's status: how far the episode got, which the report passes on.
+    let status = json!({"data": json!({
+        "seed": 0, "step": 1, "succeeded": false,
+        "progress": {"closest_m": 0.05, "grasped": false, "lifted_m": 0.0},
+    })
+    .to_string()});
     std::thread::spawn(move || {
         let mut raw = Raw::connect(&url);
         raw.send(&json!({"op": "subscribe", "topic": topics::EE_TRAJECTORY, "queue_length": 100}));
@@ -69,6 +76,7 @@ fn robot(
             raw.publish(topics::EE_STATE, state.clone());
             if tick.is_multiple_of(10) {
                 raw.publish(topics::POINTS, cloud.clone());
+                raw.publish(topics::EPISODE_STATUS, status.clone());
             }
             tick += 1;
             if let Some(m) = raw.wait(Duration::from_millis(20), |m| {
@@ -135,6 +143,12 @@ fn the_policy_drives_the_robot_from_its_view_chunk_by_chunk() {
     done.store(true, Ordering::Relaxed);
     let received = robot.join().unwrap();
     assert_eq!(report["episodes"][0]["chunks"], 2, "{report}");
+    assert_eq!(report["episodes"][0]["succeeded"], false, "{report}");
+    assert_eq!(
+        report["episodes"][0]["progress"],
+        json!({"closest_m": 0.05, "grasped": false, "lifted_m": 0.0}),
+        "the simulator's progress is passed on: {report}"
+    );
     assert_eq!(report["latency_ms"]["chunks"], 2, "{report}");
     assert!(report["latency_ms"]["p50"].as_f64().unwrap() > 0.0);
     assert_eq!(received.len(), 2, "two chunks reached the robot");

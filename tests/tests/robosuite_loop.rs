@@ -2,7 +2,8 @@
 //! the robot behind `umr robot --no-sim --use-sim-time`, cameras off. A demonstration the
 //! project's recorder made (`tests/data/lift_s7.npz`, seed 7) is replayed through the gate by
 //! the app's client from the same start state and lifts the cube; the same motion on the
-//! episode with seed 10, whose cube lies elsewhere, does not. DES variants of it are checked
+//! episode with seed 10, whose cube lies elsewhere, does not, and the episodes' `progress` tells
+//! the two apart (held and lifted; never within 2 cm, never held). DES variants of it are checked
 //! there by `umr augment --validate`: a variant replayed with its cube moved as DES moved it
 //! succeeds, the same motion with the cube left where it was does not, and a source that does
 //! not match the simulator's scene stops the run. Needs the robosuite venv (`--ignored`;
@@ -160,6 +161,14 @@ fn a_recorded_demonstration_replayed_through_the_gate_lifts_the_cube_in_robosuit
     assert_eq!(report["executed"], true, "{report}");
     let status = latest_status(&mut observer, 7);
     assert_eq!(status["succeeded"], true, "seed 7 replayed: {status}");
+    // The episode's progress says how: the fingers held the cube and it rose.
+    let progress = &status["progress"];
+    assert_eq!(progress["grasped"], true, "seed 7 replayed: {status}");
+    assert!(
+        progress["closest_m"].as_f64().unwrap() < 0.02
+            && progress["lifted_m"].as_f64().unwrap() > 0.02,
+        "seed 7 replayed: {status}"
+    );
     let simulated_s = server
         .with_hub(umr_app::robot_server::Hub::sim_time_s)
         .unwrap()
@@ -198,6 +207,14 @@ fn a_recorded_demonstration_replayed_through_the_gate_lifts_the_cube_in_robosuit
     assert_eq!(
         status["succeeded"], false,
         "seed 10 with seed 7's motion: {status}"
+    );
+    // The hand went for where seed 7's cube lay and never held this one.
+    let progress = &status["progress"];
+    assert_eq!(progress["grasped"], false, "seed 10: {status}");
+    assert!(
+        progress["closest_m"].as_f64().unwrap() > 0.02
+            && progress["lifted_m"].as_f64().unwrap() < 0.02,
+        "seed 10: {status}"
     );
     drop(robot);
 }

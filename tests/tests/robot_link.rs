@@ -128,6 +128,41 @@ fn the_app_client_previews_then_executes_the_sample_re_anchored_at_the_robot() {
 }
 
 #[test]
+fn a_replay_stopped_by_the_link_ends_with_the_servers_reason() {
+    let server = server(ServerConfig::default());
+    let url = server.url();
+    let options = ReplayOptions {
+        file: sample(),
+        url: url.clone(),
+        from: 0,
+        steps: None,
+        // Long enough (minutes) that the e-stop comes while it moves.
+        time_scale: 20.0,
+        confirm: true,
+        token: None,
+        timeout: Duration::from_secs(5),
+        json: true,
+    };
+    let replaying = std::thread::spawn(move || {
+        let stop = AtomicBool::new(false);
+        replay::run(&options, &stop).map_err(|e| e.to_string())
+    });
+    let start = sim_pose(&server);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while distance_m(&sim_pose(&server), &start) < 1e-4 {
+        assert!(
+            Instant::now() < deadline,
+            "the replay never moved the robot"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut c = Raw::connect(&url);
+    assert_eq!(c.call(topics::ESTOP, json!({}))["values"]["success"], true);
+    let err = replaying.join().unwrap().unwrap_err();
+    assert!(err.contains("motion stopped: e-stop"), "{err}");
+}
+
+#[test]
 fn refused_commands_name_the_field_or_limit_and_move_nothing() {
     let server = server(ServerConfig::default());
     let start = sim_pose(&server);

@@ -7,7 +7,10 @@
 //! (`/umr/episode_status`) or `--max-chunks` chunks have run. With `--episodes N` it asks the
 //! simulator behind the link for episodes with seeds `seed .. seed + N` (`/umr/episode_seed`)
 //! and reports the success rate; per chunk it measures the observation-to-command latency
-//! (from the cloud's arrival to the trajectory's sending: policy, preview and link).
+//! (from the cloud's arrival to the trajectory's sending: policy, preview and link). Where the
+//! simulator reports an episode's `progress` (closest approach to the carried object, whether it
+//! was grasped, how high it rose), each episode's line and JSON carry it, so a failure that never
+//! reached the object reads apart from one that dropped it.
 
 use std::fmt::Write as _;
 use std::io::BufRead as _;
@@ -63,6 +66,61 @@ struct EpisodeRun {
     succeeded: bool,
     chunks: usize,
     refused: Option<String>,
+    /// The simulator's `progress` in the episode's last status (`docs/robot-link.md`).
+    progress: Option<Value>,
+}
+
+impl EpisodeRun {
+    /// "episode 5003: did not succeed after 8 chunk(s); closest 4.1 cm, never grasped, ...".
+    fn line(&self) -> String {
+        format!(
+            "episode{}: {} after {} chunk(s){}{}",
+            self.seed.map_or(String::new(), |s| format!(" {s}")),
+            if self.succeeded {
+                "succeeded"
+            } else {
+                "did not succeed"
+            },
+            self.chunks,
+            self.refused
+                .as_deref()
+                .map_or(String::new(), |r| format!(" ({r})")),
+            self.progress
+                .as_ref()
+                .and_then(progress_text)
+                .map_or(String::new(), |p| format!("; {p}"))
+        )
+    }
+
+    fn to_json(&self) -> Value {
+        json!({
+            "seed": self.seed,
+            "succeeded": self.succeeded,
+            "chunks": self.chunks,
+            "refused": self.refused,
+            "progress": self.progress,
+        })
+    }
+}
+
+/// `progress`'s fields as words: "closest 1.2 cm, grasped, rose 5.0 cm" (what is there).
+fn progress_text(progress: &Value) -> Option<String> {
+    let mut parts = Vec::new();
+    if let Some(m) = progress.get("closest_m").and_then(Value::as_f64) {
+        parts.push(format!("closest {:.1} cm", m * 100.0));
+    }
+    if let Some(grasped) = progress.get("grasped").and_then(Value::as_bool) {
+        parts.push(if grasped { "grasped" } else { "never grasped" }.to_owned());
+    }
+    if let Some(m) = progress.get("lifted_m").and_then(Value::as_f64) {
+        parts.push(format!("rose {:.1} cm", m * 100.0));
+    }
+    (!parts.is_empty()).then(|| parts.join(", "))
+}
+
+/// Whether the episode's progress says the object was grasped (`None`: not reported).
+fn grasped(run: &EpisodeRun) -> Option<bool> {
+    run.progress.as_ref()?.get("grasped")?.as_bool()
 }
 
 /// A percentile of sorted values (nearest rank).
@@ -140,20 +198,7 @@ pub fn run(options: &DriveOptions, stop: &AtomicBool) -> Result<String, AppError
                 &mut latencies_ms,
                 &mut text,
             )?;
-            let _ = writeln!(
-                text,
-                "episode{}: {} after {} chunk(s){}",
-                seed.map_or(String::new(), |s| format!(" {s}")),
-                if run.succeeded {
-                    "succeeded"
-                } else {
-                    "did not succeed"
-                },
-                run.chunks,
-                run.refused
-                    .as_deref()
-                    .map_or(String::new(), |r| format!(" ({r})"))
-            );
+            let _ = writeln!(text, "{}", run.line());
             runs.push(run);
             if stop.load(Ordering::Relaxed) {
                 break;
@@ -165,6 +210,15 @@ pub fn run(options: &DriveOptions, stop: &AtomicBool) -> Result<String, AppError
     result?;
     latencies_ms.sort_by(f64::total_cmp);
     let succeeded = runs.iter().filter(|r| r.succeeded).count();
+    let reported: Vec<bool> = runs.iter().filter_map(grasped).collect();
+    if !reported.is_empty() {
+        let _ = writeln!(
+            text,
+            "the object was grasped in {} of {} episode(s)",
+            reported.iter().filter(|g| **g).count(),
+            reported.len()
+        );
+    }
     let (p50, p99) = (
         percentile(&latencies_ms, 0.5),
         percentile(&latencies_ms, 0.99),
@@ -178,10 +232,7 @@ pub fn run(options: &DriveOptions, stop: &AtomicBool) -> Result<String, AppError
         latencies_ms.len()
     );
     if options.json {
-        let episodes: Vec<Value> = runs
-            .iter()
-            .map(|r| json!({"seed": r.seed, "succeeded": r.succeeded, "chunks": r.chunks, "refused": r.refused}))
-            .collect();
+        let episodes: Vec<Value> = runs.iter().map(EpisodeRun::to_json).collect();
         return Ok(json!({
             "model": options.model.display().to_string(),
             "url": options.url,
@@ -307,12 +358,58 @@ fn drive_episode(
         run.succeeded = episode_succeeded(link);
         std::thread::sleep(Duration::from_millis(10));
     }
+    // The progress of this episode only: a status of another seed is not its own.
+    run.progress = link
+        .robot()
+        .episode
+        .as_ref()
+        .filter(|e| {
+            seed.is_none_or(|s| e.get("seed").and_then(Value::as_u64) == Some(u64::from(s)))
+        })
+        .and_then(|e| e.get("progress"))
+        .filter(|p| p.is_object())
+        .cloned();
     Ok(run)
 }
 
 #[cfg(test)]
 mod tests {
-    use super::percentile;
+    use serde_json::json;
+
+    use super::{EpisodeRun, grasped, percentile, progress_text};
+
+    #[test]
+    fn progress_reads_as_words_and_counts_a_grasp() {
+        let progress = json!({"closest_m": 0.0123, "grasped": true, "lifted_m": 0.05});
+        assert_eq!(
+            progress_text(&progress).as_deref(),
+            Some("closest 1.2 cm, grasped, rose 5.0 cm")
+        );
+        let missed = json!({"closest_m": 0.2, "grasped": false});
+        assert_eq!(
+            progress_text(&missed).as_deref(),
+            Some("closest 20.0 cm, never grasped")
+        );
+        assert_eq!(progress_text(&json!({"other": 1})), None);
+        let run = |progress| EpisodeRun {
+            progress,
+            ..EpisodeRun::default()
+        };
+        assert_eq!(grasped(&run(Some(progress))), Some(true));
+        assert_eq!(grasped(&run(Some(missed))), Some(false));
+        assert_eq!(grasped(&run(None)), None);
+        let failed = EpisodeRun {
+            seed: Some(5003),
+            chunks: 8,
+            progress: Some(json!({"closest_m": 0.041, "grasped": false, "lifted_m": 0.0})),
+            ..EpisodeRun::default()
+        };
+        assert_eq!(
+            failed.line(),
+            "episode 5003: did not succeed after 8 chunk(s); closest 4.1 cm, never grasped, rose 0.0 cm"
+        );
+        assert_eq!(failed.to_json()["progress"]["closest_m"], 0.041);
+    }
 
     #[test]
     fn percentiles_are_nearest_rank() {

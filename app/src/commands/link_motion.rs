@@ -153,9 +153,16 @@ pub fn follow(
             return Err(link_error("interrupted: the robot was told to stop"));
         }
         if !l.commanding() {
-            return Err(link_error(
-                "motion stopped by the robot link (see its status)",
-            ));
+            // The server says why in its status ("motion stopped: ...").
+            let why = l
+                .statuses()
+                .rev()
+                .find(|(_, msg)| msg.starts_with("motion stopped"))
+                .map_or_else(
+                    || "motion stopped by the robot link".to_owned(),
+                    |(_, msg)| format!("the robot link: {msg}"),
+                );
+            return Err(link_error(why));
         }
         Ok(elapsed >= duration + Duration::from_millis(100))
     });

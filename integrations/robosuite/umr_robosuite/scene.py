@@ -21,6 +21,11 @@
   an object it found at that centroid (``H'_obj H_obj^-1``, paper eq. 13). The simulator keeps
   the object on the table: the motion's yaw about the vertical and its horizontal translation are
   applied, its height kept.
+- Progress (``progress``): how far an episode got toward the task with the object it carries
+  (the task's first), kept over the control steps since the reset: the closest the grip site came
+  to the object's centre, whether the fingers ever grasped it (robosuite's own check: both finger
+  pads touching it) and the most it rose above its start. A failed episode's progress tells a
+  policy that never reached the object from one that dropped it.
 """
 
 import numpy as np
@@ -112,6 +117,7 @@ class Scene:
         self.seed = None
         self.steps = 0
         self.reward = 0.0
+        self.progress = None
         self._geom_labels = None
 
     # --- state -------------------------------------------------------------------------
@@ -166,6 +172,7 @@ class Scene:
             half_range_m = self.spec["half_range_m"]
         if half_range_m < 0 or half_range_m > 0.25:
             raise SceneError(f"half_range_m {half_range_m} is outside 0 ... 0.25 m")
+        self.progress = None
         np.random.seed(seed % 2**32)
         self.env.reset()
         rng = np.random.default_rng(seed)
@@ -201,7 +208,26 @@ class Scene:
             self.step(hold, 0.0)
         self.steps = 0
         self.start_positions = [self.object_pose(i)[:3, 3] for i in range(len(placed))]
+        self.progress = {"closest_m": float("inf"), "grasped": False, "lifted_m": 0.0}
+        self._track_progress()
         return self.obs
+
+    def _track_progress(self):
+        """Fold this step into ``progress`` (see the module docs)."""
+        if self.progress is None:
+            return
+        carried = self.object_pose(0)[:3, 3]
+        grip = np.asarray(self.obs["robot0_eef_pos"], dtype=float)
+        env = self.env
+        obj = getattr(env, self.spec["objects"][0])
+        progress = self.progress
+        progress["closest_m"] = min(progress["closest_m"], float(np.linalg.norm(grip - carried)))
+        progress["grasped"] = progress["grasped"] or bool(
+            env._check_grasp(gripper=env.robots[0].gripper, object_geoms=obj)
+        )
+        progress["lifted_m"] = max(
+            progress["lifted_m"], float(carried[2] - self.start_positions[0][2])
+        )
 
     def _move_objects(self, object_moves):
         sim = self.env.sim
@@ -255,6 +281,7 @@ class Scene:
         self.obs, reward, _, _ = self.env.step(action)
         self.reward = float(reward)
         self.steps += 1
+        self._track_progress()
         return self.obs
 
     # --- the camera --------------------------------------------------------------------
