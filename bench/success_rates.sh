@@ -83,7 +83,8 @@ ok = r["succeeded"]
 p50, p99 = r["latency_ms"]["p50"], r["latency_ms"]["p99"]
 refused = sum(1 for e in eps if e.get("refused"))
 progress = [e["progress"] for e in eps if isinstance(e.get("progress"), dict)]
-grasped = f"{sum(1 for p in progress if p.get('grasped'))}/{len(progress)}" if progress else "-"
+held = sum(1 for p in progress if p.get("grasped"))
+grasped = f"{held}/{len(progress)}" if progress else "-"
 missed = sorted(p["closest_m"] for p in progress
                 if not p.get("grasped") and isinstance(p.get("closest_m"), (int, float)))
 closest = f"{100 * missed[len(missed) // 2]:.1f}" if missed else "-"
