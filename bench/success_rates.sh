@@ -7,7 +7,8 @@
 # square of half-width $HALF_RANGE_M (wider than the demonstrations cover). Writes one table,
 # with the date and the wall time, to $OUT/table.md and prints it: per policy the successes,
 # the episodes in which the object was ever grasped, and the median closest approach of the grip
-# site to the object in the episodes that never grasped it (the simulator's `progress`).
+# site to the object in the episodes that never grasped it (the simulator's `progress`); then
+# the same per band of the object's start offset (bench/success_by_placement.py).
 #
 # Usage: bench/success_rates.sh [TASK] [extra umr drive flags...]
 # Environment (defaults: the full evaluation, hours on two cores):
@@ -68,12 +69,14 @@ sleep 10
 
 table="$out/table.md"
 rows=""
+reports=()
 for n in $demos_list; do
     for d in 0 "$des"; do
         model="$out/models/n${n}_des${d}"
         report="$("$bin" drive "$model" --robot "ws://127.0.0.1:$port" --episodes "$episodes" \
             --seed 5000 --max-chunks "$max_chunks" --auto-confirm --timeout-s 120 --json "$@")"
         echo "$report" > "$model/drive.json"
+        reports+=("$model/drive.json")
         row="$(python3 -c '
 import json, sys
 r = json.loads(sys.argv[1])
@@ -105,5 +108,9 @@ wall_s=$(( $(date +%s) - started ))
     echo "| demos | DES per demo | succeeded | rate | grasped | closest approach when never grasped, median (cm) | episodes ended by a refusal | latency p50 / p99 (ms) | training (s) |"
     echo "|---|---|---|---|---|---|---|---|---|"
     printf '%s' "$rows"
+    echo
+    echo "By the object's start offset from the table's centre (bench/success_by_placement.py):"
+    echo
+    python3 bench/success_by_placement.py "${reports[@]}"
 } > "$table"
 cat "$table"

@@ -3,7 +3,7 @@
 //! `/umr/points`); the bundled policy predicts from that view, and the robot receives, chunk by
 //! chunk, the first K actions of the Ego chunk re-anchored at its pose: the same actions a
 //! direct prediction on the same observation gives; the episode's `progress` the robot reports
-//! is in the report. A view in another frame than the robot's
+//! is in the report, and `bench/success_by_placement.py` reads that report. A view in another frame than the robot's
 //! pose is refused by name.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -27,7 +27,7 @@ use umr_core::robot::point_cloud::PointCloud;
 use umr_core::robot::safety::SafetyLimits;
 use umr_core::robot::topics;
 use umr_tests::rosbridge_client::Raw;
-use umr_tests::{sample_path, workspace_dir};
+use umr_tests::{sample_path, venv_python, workspace_dir};
 
 const INSTRUCTION: &str = "pick up the cube and place it on the table";
 
@@ -64,6 +64,7 @@ fn robot(
     // A simulator's status: how far the episode got, which the report passes on.
     let status = json!({"data": json!({
         "seed": 0, "step": 1, "succeeded": false,
+        "objects_start_m": [[0.01, -0.02, 0.82]],
         "progress": {"closest_m": 0.05, "grasped": false, "lifted_m": 0.0},
     })
     .to_string()});
@@ -130,8 +131,8 @@ fn translation(msg: &Value) -> [f64; 3] {
     ]
 }
 
-#[test]
-fn the_policy_drives_the_robot_from_its_view_chunk_by_chunk() {
+/// `umr drive` against the robot at the sample's first pose: its report and what the robot got.
+fn drive_the_robot() -> (Value, Vec<Value>) {
     let episode = read_npz_file(&sample_path()).unwrap();
     let pose = episode.world_from_ee()[0];
     let server = server();
@@ -141,13 +142,44 @@ fn the_policy_drives_the_robot_from_its_view_chunk_by_chunk() {
     let report: Value =
         serde_json::from_str(&drive::run(&options(server.url()), &stop).unwrap()).unwrap();
     done.store(true, Ordering::Relaxed);
-    let received = robot.join().unwrap();
+    (report, robot.join().unwrap())
+}
+
+#[test]
+#[ignore = "needs the test venv's Python: scripts/check.sh runs it"]
+fn the_placement_table_reads_the_drive_report() {
+    let (report, _) = drive_the_robot();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("drive.json");
+    std::fs::write(&path, report.to_string()).unwrap();
+    let out = std::process::Command::new(venv_python())
+        .arg(workspace_dir().join("bench/success_by_placement.py"))
+        .arg(&path)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    // The object started 2 cm from the table's centre; the episode failed, never grasped, and
+    // came within 5 cm.
+    assert!(text.contains("| 0-3 cm | 1 | 0 | 0 | 5.0 |"), "{text}");
+}
+
+#[test]
+fn the_policy_drives_the_robot_from_its_view_chunk_by_chunk() {
+    let episode = read_npz_file(&sample_path()).unwrap();
+    let pose = episode.world_from_ee()[0];
+    let (report, received) = drive_the_robot();
     assert_eq!(report["episodes"][0]["chunks"], 2, "{report}");
     assert_eq!(report["episodes"][0]["succeeded"], false, "{report}");
     assert_eq!(
         report["episodes"][0]["progress"],
         json!({"closest_m": 0.05, "grasped": false, "lifted_m": 0.0}),
         "the simulator's progress is passed on: {report}"
+    );
+    assert_eq!(
+        report["episodes"][0]["objects_start_m"],
+        json!([[0.01, -0.02, 0.82]]),
+        "and where it placed the objects: {report}"
     );
     assert_eq!(report["latency_ms"]["chunks"], 2, "{report}");
     assert!(report["latency_ms"]["p50"].as_f64().unwrap() > 0.0);

@@ -68,6 +68,9 @@ struct EpisodeRun {
     refused: Option<String>,
     /// The simulator's `progress` in the episode's last status (`docs/robot-link.md`).
     progress: Option<Value>,
+    /// Where the simulator placed the objects (`objects_start_m` of the status), so a report
+    /// shows which placements the policy managed.
+    objects_start_m: Option<Value>,
 }
 
 impl EpisodeRun {
@@ -99,6 +102,7 @@ impl EpisodeRun {
             "chunks": self.chunks,
             "refused": self.refused,
             "progress": self.progress,
+            "objects_start_m": self.objects_start_m,
         })
     }
 }
@@ -358,16 +362,17 @@ fn drive_episode(
         run.succeeded = episode_succeeded(link);
         std::thread::sleep(Duration::from_millis(10));
     }
-    // The progress of this episode only: a status of another seed is not its own.
-    run.progress = link
-        .robot()
-        .episode
-        .as_ref()
-        .filter(|e| {
-            seed.is_none_or(|s| e.get("seed").and_then(Value::as_u64) == Some(u64::from(s)))
-        })
+    // This episode's own status only: a status of another seed is not its own.
+    let status = link.robot().episode.as_ref().filter(|e| {
+        seed.is_none_or(|s| e.get("seed").and_then(Value::as_u64) == Some(u64::from(s)))
+    });
+    run.progress = status
         .and_then(|e| e.get("progress"))
         .filter(|p| p.is_object())
+        .cloned();
+    run.objects_start_m = status
+        .and_then(|e| e.get("objects_start_m"))
+        .filter(|p| p.is_array())
         .cloned();
     Ok(run)
 }

@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""Where a policy succeeds: `umr drive --json` reports, grouped by how far the carried object
+started from the table's centre.
+
+    bench/success_by_placement.py REPORT.json [REPORT.json ...] [--bands-cm 3,6,10]
+
+For each report (one policy) and each band of the object's start offset (the larger of |x| and
+|y| of the task's first object, `objects_start_m` in each episode; the scene places objects in a
+square around the world origin, the table's centre), one markdown row: episodes, successes,
+grasps, and the median closest approach of the grip site to the object in the episodes that never
+grasped it (the simulator's `progress`). Standard library only. An episode without
+`objects_start_m` (a report from before the drive kept it) is counted under "unknown".
+"""
+
+import argparse
+import json
+import sys
+
+
+def offset_cm(episode):
+    """The carried object's start offset from the table's centre (max of |x|, |y|), cm."""
+    starts = episode.get("objects_start_m")
+    if not isinstance(starts, list) or not starts or not isinstance(starts[0], list):
+        return None
+    x, y = starts[0][0], starts[0][1]
+    return 100.0 * max(abs(x), abs(y))
+
+
+def band_of(offset, edges):
+    if offset is None:
+        return "unknown"
+    low = 0.0
+    for edge in edges:
+        if offset <= edge:
+            return f"{low:g}-{edge:g} cm"
+        low = edge
+    return f"> {low:g} cm"
+
+
+def rows(report, edges):
+    bands = {}
+    for episode in report.get("episodes", []):
+        bands.setdefault(band_of(offset_cm(episode), edges), []).append(episode)
+    order = [band_of(e - 1e-9, edges) for e in edges] + [f"> {edges[-1]:g} cm", "unknown"]
+    for band in order:
+        episodes = bands.get(band)
+        if not episodes:
+            continue
+        progress = [e.get("progress") or {} for e in episodes]
+        succeeded = sum(1 for e in episodes if e.get("succeeded"))
+        grasped = sum(1 for p in progress if p.get("grasped"))
+        missed = sorted(
+            p["closest_m"]
+            for p in progress
+            if not p.get("grasped") and isinstance(p.get("closest_m"), (int, float))
+        )
+        closest = f"{100 * missed[len(missed) // 2]:.1f}" if missed else "-"
+        yield f"| {band} | {len(episodes)} | {succeeded} | {grasped} | {closest} |"
+
+
+def main(argv):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("reports", nargs="+")
+    parser.add_argument("--bands-cm", default="3,6,10")
+    args = parser.parse_args(argv)
+    try:
+        edges = sorted(float(v) for v in args.bands_cm.split(","))
+    except ValueError:
+        print(f"--bands-cm {args.bands_cm!r}: not comma-separated numbers", file=sys.stderr)
+        return 2
+    if not edges or edges[0] <= 0:
+        print(f"--bands-cm {args.bands_cm!r}: the edges must be positive", file=sys.stderr)
+        return 2
+    for path in args.reports:
+        try:
+            with open(path, encoding="utf-8") as f:
+                report = json.load(f)
+        except (OSError, json.JSONDecodeError) as error:
+            print(f"{path}: {error}", file=sys.stderr)
+            return 1
+        print(f"{report.get('model', path)}:")
+        print()
+        print("| object's offset | episodes | succeeded | grasped | "
+              "closest approach when never grasped, median (cm) |")
+        print("|---|---|---|---|---|")
+        for row in rows(report, edges):
+            print(row)
+        print()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
