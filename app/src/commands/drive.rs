@@ -122,6 +122,12 @@ fn progress_text(progress: &Value) -> Option<String> {
     (!parts.is_empty()).then(|| parts.join(", "))
 }
 
+/// The gripper commands of a chunk's actions as a string of `0` (open) and `1` (closed), so a
+/// preview shows where it closes, and whether it flickers.
+fn gripper_pattern(commands: impl Iterator<Item = f64>) -> String {
+    commands.map(|g| if g >= 0.5 { '1' } else { '0' }).collect()
+}
+
 /// Whether the episode's progress says the object was grasped (`None`: not reported).
 fn grasped(run: &EpisodeRun) -> Option<bool> {
     run.progress.as_ref()?.get("grasped")?.as_bool()
@@ -330,13 +336,13 @@ fn drive_episode(
             .map_or(base_from_ee, |p| p.base_from_ee);
         let verdict = link.verdict(&trajectory);
         let prompt = format!(
-            "chunk {}: {} actions over {:.2} s, the hand {:.1} mm to {:?}, gripper {}; local verdict: {}",
+            "chunk {}: {} actions over {:.2} s, the hand {:.1} mm to {:?}, gripper {} (per action, 1 closed); local verdict: {}",
             run.chunks + 1,
             actions.len(),
             trajectory.duration_s(),
             se3::translation_distance_m(&base_from_ee, &end) * 1e3,
             end.translation.vector.as_slice(),
-            actions.last().map_or(gripper_command, |a| a.gripper),
+            gripper_pattern(actions.iter().map(|a| a.gripper)),
             verdict
                 .as_ref()
                 .map_or_else(ToString::to_string, |()| "ok".to_owned())
@@ -381,7 +387,16 @@ fn drive_episode(
 mod tests {
     use serde_json::json;
 
-    use super::{EpisodeRun, grasped, percentile, progress_text};
+    use super::{EpisodeRun, grasped, gripper_pattern, percentile, progress_text};
+
+    #[test]
+    fn a_chunks_gripper_reads_as_zeros_and_ones() {
+        assert_eq!(
+            gripper_pattern([0.0, 0.2, 1.0, 0.0, 1.0, 0.5].into_iter()),
+            "001011"
+        );
+        assert_eq!(gripper_pattern(std::iter::empty()), "");
+    }
 
     #[test]
     fn progress_reads_as_words_and_counts_a_grasp() {
