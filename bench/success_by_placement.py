@@ -46,16 +46,26 @@ def rows(report, edges):
         episodes = bands.get(band)
         if not episodes:
             continue
-        progress = [e.get("progress") or {} for e in episodes]
-        succeeded = sum(1 for e in episodes if e.get("succeeded"))
-        grasped = sum(1 for p in progress if p.get("grasped"))
-        missed = sorted(
-            p["closest_m"]
-            for p in progress
-            if not p.get("grasped") and isinstance(p.get("closest_m"), (int, float))
-        )
-        closest = f"{100 * missed[len(missed) // 2]:.1f}" if missed else "-"
-        yield f"| {band} | {len(episodes)} | {succeeded} | {grasped} | {closest} |"
+        s = summary(episodes)
+        yield (f"| {band} | {len(episodes)} | {s['succeeded']} | {s['grasped']} | "
+               f"{s['closest_cm']} |")
+
+
+def summary(episodes):
+    """Successes, grasps, episodes reporting progress, and the median closest approach (cm,
+    text) of those that never grasped; also what `bench/success_rates.sh`'s table row shows."""
+    progress = [e["progress"] for e in episodes if isinstance(e.get("progress"), dict)]
+    missed = sorted(
+        p["closest_m"]
+        for p in progress
+        if not p.get("grasped") and isinstance(p.get("closest_m"), (int, float))
+    )
+    return {
+        "succeeded": sum(1 for e in episodes if e.get("succeeded")),
+        "grasped": sum(1 for p in progress if p.get("grasped")),
+        "reported": len(progress),
+        "closest_cm": f"{100 * missed[len(missed) // 2]:.1f}" if missed else "-",
+    }
 
 
 def main(argv):

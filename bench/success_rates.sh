@@ -79,18 +79,18 @@ for n in $demos_list; do
         reports+=("$model/drive.json")
         row="$(python3 -c '
 import json, sys
+sys.path.insert(0, "bench")
+from success_by_placement import summary
 r = json.loads(sys.argv[1])
 n, d, train_s = sys.argv[2:5]
 eps = r["episodes"]
 ok = r["succeeded"]
 p50, p99 = r["latency_ms"]["p50"], r["latency_ms"]["p99"]
 refused = sum(1 for e in eps if e.get("refused"))
-progress = [e["progress"] for e in eps if isinstance(e.get("progress"), dict)]
-held = sum(1 for p in progress if p.get("grasped"))
-grasped = f"{held}/{len(progress)}" if progress else "-"
-missed = sorted(p["closest_m"] for p in progress
-                if not p.get("grasped") and isinstance(p.get("closest_m"), (int, float)))
-closest = f"{100 * missed[len(missed) // 2]:.1f}" if missed else "-"
+s = summary(eps)
+held, reported = s["grasped"], s["reported"]
+grasped = f"{held}/{reported}" if reported else "-"
+closest = s["closest_cm"]
 fmt = lambda v: "-" if v is None else f"{v:.1f}"
 print(f"| {n} | {d} | {ok}/{len(eps)} | {100 * ok / max(len(eps), 1):.0f} % | {grasped} | "
       f"{closest} | {refused} | {fmt(p50)} / {fmt(p99)} | {train_s} |")
