@@ -7,13 +7,16 @@ started from the table's centre.
 For each report (one policy) and each band of the object's start offset (the larger of |x| and
 |y| of the task's first object, `objects_start_m` in each episode; the scene places objects in a
 square around the world origin, the table's centre), one markdown row: episodes, successes,
-grasps, and the median closest approach of the grip site to the object in the episodes that never
-grasped it (the simulator's `progress`). Standard library only. An episode without
+grasps, the median closest approach of the grip site to the object in the episodes that never
+grasped it, and, of those that closed the gripper without a grasp, how many and how far beside the
+object they closed (the median horizontal distance of the grip site from its centre at the first
+closing command, `closed_at_m`; the simulator's `progress`). Standard library only. An episode without
 `objects_start_m` (a report from before the drive kept it) is counted under "unknown".
 """
 
 import argparse
 import json
+import math
 import sys
 
 
@@ -48,19 +51,39 @@ def rows(report, edges):
             continue
         s = summary(episodes)
         yield (f"| {band} | {len(episodes)} | {s['succeeded']} | {s['grasped']} | "
-               f"{s['closest_cm']} |")
+               f"{s['closest_cm']} | {s['closed_beside']} |")
+
+
+def closed_at(progress):
+    """Whether the progress holds a closing offset (three numbers)."""
+    offset = progress.get("closed_at_m")
+    return (
+        isinstance(offset, list)
+        and len(offset) == 3
+        and all(isinstance(v, (int, float)) for v in offset)
+    )
 
 
 def summary(episodes):
-    """Successes, grasps, episodes reporting progress, and the median closest approach (cm,
-    text) of those that never grasped; also what `bench/success_rates.sh`'s table row shows."""
+    """Successes, grasps, episodes reporting progress, the median closest approach (cm, text) of
+    those that never grasped, and those that closed without a grasp with the median horizontal
+    offset of their first closing (text: "k, d cm"); also what `bench/success_rates.sh`'s table
+    row shows."""
     progress = [e["progress"] for e in episodes if isinstance(e.get("progress"), dict)]
     missed = sorted(
         p["closest_m"]
         for p in progress
         if not p.get("grasped") and isinstance(p.get("closest_m"), (int, float))
     )
+    beside = sorted(
+        math.hypot(p["closed_at_m"][0], p["closed_at_m"][1])
+        for p in progress
+        if not p.get("grasped") and closed_at(p)
+    )
     return {
+        "closed_beside": (
+            f"{len(beside)}, {100 * beside[len(beside) // 2]:.1f} cm" if beside else "-"
+        ),
         "succeeded": sum(1 for e in episodes if e.get("succeeded")),
         "grasped": sum(1 for p in progress if p.get("grasped")),
         "reported": len(progress),
@@ -91,8 +114,9 @@ def main(argv):
         print(f"{report.get('model', path)}:")
         print()
         print("| object's offset | episodes | succeeded | grasped | "
-              "closest approach when never grasped, median (cm) |")
-        print("|---|---|---|---|---|")
+              "closest approach when never grasped, median (cm) | "
+              "closed without a grasp: episodes, median offset at closing |")
+        print("|---|---|---|---|---|---|")
         for row in rows(report, edges):
             print(row)
         print()

@@ -6,8 +6,9 @@
 # --use-sim-time` on $EPISODES seeded episodes (seeds 5000 ..) with the objects placed in a
 # square of half-width $HALF_RANGE_M (wider than the demonstrations cover). Writes one table,
 # with the date and the wall time, to $OUT/table.md and prints it: per policy the successes,
-# the episodes in which the object was ever grasped, and the median closest approach of the grip
-# site to the object in the episodes that never grasped it (the simulator's `progress`); then
+# the episodes in which the object was ever grasped, the median closest approach of the grip
+# site to the object in the episodes that never grasped it, and those that closed the gripper
+# without a grasp with how far beside the object (the simulator's `progress`); then
 # the same per band of the object's start offset (bench/success_by_placement.py).
 #
 # Usage: bench/success_rates.sh [TASK] [extra umr drive flags...]
@@ -91,9 +92,10 @@ s = summary(eps)
 held, reported = s["grasped"], s["reported"]
 grasped = f"{held}/{reported}" if reported else "-"
 closest = s["closest_cm"]
+beside = s["closed_beside"]
 fmt = lambda v: "-" if v is None else f"{v:.1f}"
 print(f"| {n} | {d} | {ok}/{len(eps)} | {100 * ok / max(len(eps), 1):.0f} % | {grasped} | "
-      f"{closest} | {refused} | {fmt(p50)} / {fmt(p99)} | {train_s} |")
+      f"{closest} | {beside} | {refused} | {fmt(p50)} / {fmt(p99)} | {train_s} |")
 ' "$report" "$n" "$d" "${train_s[$n,$d]:--}")"
         echo "$row" >&2
         rows+="$row"$'\n'
@@ -105,8 +107,8 @@ wall_s=$(( $(date +%s) - started ))
         "$max_chunks chunks each; trained $steps steps × batch $batch, seed 0;" \
         "drive flags: ${*:-none}. $(date -u +%Y-%m-%d), wall time $wall_s s."
     echo
-    echo "| demos | DES per demo | succeeded | rate | grasped | closest approach when never grasped, median (cm) | episodes ended by a refusal | latency p50 / p99 (ms) | training (s) |"
-    echo "|---|---|---|---|---|---|---|---|---|"
+    echo "| demos | DES per demo | succeeded | rate | grasped | closest approach when never grasped, median (cm) | closed without a grasp: episodes, median offset at closing | episodes ended by a refusal | latency p50 / p99 (ms) | training (s) |"
+    echo "|---|---|---|---|---|---|---|---|---|---|"
     printf '%s' "$rows"
     echo
     echo "By the object's start offset from the table's centre (bench/success_by_placement.py):"

@@ -65,7 +65,7 @@ fn robot(
     let status = json!({"data": json!({
         "seed": 0, "step": 1, "succeeded": false,
         "objects_start_m": [[0.01, -0.02, 0.82]],
-        "progress": {"closest_m": 0.05, "grasped": false, "lifted_m": 0.0},
+        "progress": {"closest_m": 0.05, "grasped": false, "lifted_m": 0.0, "closed_at_m": [0.006, 0.008, 0.02]},
     })
     .to_string()});
     std::thread::spawn(move || {
@@ -159,9 +159,12 @@ fn the_placement_table_reads_the_drive_report() {
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
-    // The object started 2 cm from the table's centre; the episode failed, never grasped, and
-    // came within 5 cm.
-    assert!(text.contains("| 0-3 cm | 1 | 0 | 0 | 5.0 |"), "{text}");
+    // The object started 2 cm from the table's centre; the episode failed, never grasped, came
+    // within 5 cm, and first closed the gripper 1 cm beside the object's centre.
+    assert!(
+        text.contains("| 0-3 cm | 1 | 0 | 0 | 5.0 | 1, 1.0 cm |"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -173,7 +176,7 @@ fn the_policy_drives_the_robot_from_its_view_chunk_by_chunk() {
     assert_eq!(report["episodes"][0]["succeeded"], false, "{report}");
     assert_eq!(
         report["episodes"][0]["progress"],
-        json!({"closest_m": 0.05, "grasped": false, "lifted_m": 0.0}),
+        json!({"closest_m": 0.05, "grasped": false, "lifted_m": 0.0, "closed_at_m": [0.006, 0.008, 0.02]}),
         "the simulator's progress is passed on: {report}"
     );
     assert_eq!(

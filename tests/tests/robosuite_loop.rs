@@ -3,10 +3,10 @@
 //! project's recorder made (`tests/data/lift_s7.npz`, seed 7) is replayed through the gate by
 //! the app's client from the same start state and lifts the cube; the same motion on the
 //! episode with seed 10, whose cube lies elsewhere, does not, and the episodes' `progress` tells
-//! the two apart (held and lifted; never within 2 cm, never held). DES variants of it are checked
-//! there by `umr augment --validate`: a variant replayed with its cube moved as DES moved it
-//! succeeds, the same motion with the cube left where it was does not, and a source that does
-//! not match the simulator's scene stops the run. Needs the robosuite venv (`--ignored`;
+//! the two apart (closed on the cube, held and lifted; closed beside it, never within 2 cm, never
+//! held). DES variants of it are checked there by `umr augment --validate`: a variant replayed
+//! with its cube moved as DES moved it succeeds, the same motion with the cube left where it was
+//! does not, and a source that does not match the simulator's scene stops the run. Needs the robosuite venv (`--ignored`;
 //! `integrations/robosuite/setup.sh`, `$UMR_ROBOSUITE_PYTHON`).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -169,6 +169,11 @@ fn a_recorded_demonstration_replayed_through_the_gate_lifts_the_cube_in_robosuit
             && progress["lifted_m"].as_f64().unwrap() > 0.02,
         "seed 7 replayed: {status}"
     );
+    // And it closed on the cube: the grip site within 1 cm of its centre, horizontally.
+    assert!(
+        closed_beside_m(progress) < 0.01,
+        "seed 7 replayed: {status}"
+    );
     let simulated_s = server
         .with_hub(umr_app::robot_server::Hub::sim_time_s)
         .unwrap()
@@ -216,7 +221,21 @@ fn a_recorded_demonstration_replayed_through_the_gate_lifts_the_cube_in_robosuit
             && progress["lifted_m"].as_f64().unwrap() < 0.02,
         "seed 10: {status}"
     );
+    // It closed where seed 7's cube had been, beside this one.
+    assert!(closed_beside_m(progress) > 0.015, "seed 10: {status}");
     drop(robot);
+}
+
+/// The horizontal distance of the grip site from the object's centre when the gripper first
+/// closed (`progress.closed_at_m`).
+fn closed_beside_m(progress: &Value) -> f64 {
+    let offset_m = progress["closed_at_m"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no closing in {progress}"));
+    offset_m[0]
+        .as_f64()
+        .unwrap()
+        .hypot(offset_m[1].as_f64().unwrap())
 }
 
 fn validate_options(url: String, source_seed: u32) -> ValidateOptions {

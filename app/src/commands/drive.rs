@@ -107,11 +107,21 @@ impl EpisodeRun {
     }
 }
 
-/// `progress`'s fields as words: "closest 1.2 cm, grasped, rose 5.0 cm" (what is there).
+/// `progress`'s fields as words: "closest 1.2 cm, first closed 1.5 cm beside it, grasped, rose
+/// 5.0 cm" (what is there; the closing's offset is horizontal, from the object's centre).
 fn progress_text(progress: &Value) -> Option<String> {
     let mut parts = Vec::new();
     if let Some(m) = progress.get("closest_m").and_then(Value::as_f64) {
         parts.push(format!("closest {:.1} cm", m * 100.0));
+    }
+    if let Some(offset_m) = progress.get("closed_at_m").and_then(Value::as_array)
+        && let [Some(x_m), Some(y_m), Some(_)] =
+            [0, 1, 2].map(|i| offset_m.get(i).and_then(Value::as_f64))
+    {
+        parts.push(format!(
+            "first closed {:.1} cm beside it",
+            x_m.hypot(y_m) * 100.0
+        ));
     }
     if let Some(grasped) = progress.get("grasped").and_then(Value::as_bool) {
         parts.push(if grasped { "grasped" } else { "never grasped" }.to_owned());
@@ -405,6 +415,17 @@ mod tests {
             progress_text(&progress).as_deref(),
             Some("closest 1.2 cm, grasped, rose 5.0 cm")
         );
+        let beside =
+            json!({"closest_m": 0.02, "grasped": false, "closed_at_m": [0.03, -0.04, 0.01]});
+        assert_eq!(
+            progress_text(&beside).as_deref(),
+            Some("closest 2.0 cm, first closed 5.0 cm beside it, never grasped")
+        );
+        // Not yet closed (null), or not three numbers: left out.
+        for closed_at_m in [json!(null), json!([0.03, -0.04])] {
+            let progress = json!({"closest_m": 0.02, "closed_at_m": closed_at_m});
+            assert_eq!(progress_text(&progress).as_deref(), Some("closest 2.0 cm"));
+        }
         let missed = json!({"closest_m": 0.2, "grasped": false});
         assert_eq!(
             progress_text(&missed).as_deref(),

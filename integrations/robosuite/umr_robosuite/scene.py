@@ -24,8 +24,10 @@
 - Progress (``progress``): how far an episode got toward the task with the object it carries
   (the task's first), kept over the control steps since the reset: the closest the grip site came
   to the object's centre, whether the fingers ever grasped it (robosuite's own check: both finger
-  pads touching it) and the most it rose above its start. A failed episode's progress tells a
-  policy that never reached the object from one that dropped it.
+  pads touching it) and the most it rose above its start; and where the gripper first closed
+  (``closed_at_m``: the grip site minus the object's centre, world frame, at the first control
+  step whose command closes it; ``None`` until then). A failed episode's progress tells a
+  policy that never reached the object from one that closed beside it, or dropped it.
 """
 
 import numpy as np
@@ -208,7 +210,12 @@ class Scene:
             self.step(hold, 0.0)
         self.steps = 0
         self.start_positions = [self.object_pose(i)[:3, 3] for i in range(len(placed))]
-        self.progress = {"closest_m": float("inf"), "grasped": False, "lifted_m": 0.0}
+        self.progress = {
+            "closest_m": float("inf"),
+            "grasped": False,
+            "lifted_m": 0.0,
+            "closed_at_m": None,
+        }
         self._track_progress()
         return self.obs
 
@@ -277,6 +284,10 @@ class Scene:
             raise SceneError("the target pose is not a finite 4 x 4 matrix")
         rotvec = Rotation.from_matrix(target[:3, :3]).as_rotvec()
         grip = 2.0 * float(np.clip(gripper_command, 0.0, 1.0)) - 1.0
+        if grip > 0.0 and self.progress is not None and self.progress["closed_at_m"] is None:
+            grip_m = np.asarray(self.obs["robot0_eef_pos"], dtype=float)
+            offset_m = grip_m - self.object_pose(0)[:3, 3]
+            self.progress["closed_at_m"] = [float(v) for v in offset_m]
         action = np.concatenate([target[:3, 3], rotvec, [grip]])
         self.obs, reward, _, _ = self.env.step(action)
         self.reward = float(reward)
