@@ -10,7 +10,12 @@ square around the world origin, the table's centre), one markdown row: episodes,
 grasps, the median closest approach of the grip site to the object in the episodes that never
 grasped it, and, of those that closed the gripper without a grasp, how many and how far beside the
 object they closed (the median horizontal distance of the grip site from its centre at the first
-closing command, `closed_at_m`; the simulator's `progress`). Standard library only. An episode without
+closing command, `closed_at_m`; the simulator's `progress`). Then, per report, how far the reach
+follows the object: over the episodes that closed the gripper, the least-squares slope of where
+the grip site was at the first closing (the object's start plus `closed_at_m`, so an object pushed
+before the closing counts as a miss) against where the object started, per horizontal axis (1:
+the hand goes where the object is; 0: to the same place whatever the placement). Standard
+library only. An episode without
 `objects_start_m` (a report from before the drive kept it) is counted under "unknown".
 """
 
@@ -91,6 +96,36 @@ def summary(episodes):
     }
 
 
+def reach_slopes(episodes):
+    """(episodes, slope x, slope y) of the grip site's position at the first closing against the
+    object's start position (least squares with an intercept); None with fewer than 3 episodes
+    or no spread of the starts."""
+    pairs = []
+    for e in episodes:
+        starts = e.get("objects_start_m")
+        progress = e.get("progress")
+        if not (isinstance(progress, dict) and closed_at(progress)):
+            continue
+        if not (isinstance(starts, list) and starts and isinstance(starts[0], list)):
+            continue
+        start = starts[0][:2]
+        if len(start) < 2 or not all(isinstance(v, (int, float)) for v in start):
+            continue
+        pairs.append((start, [start[i] + progress["closed_at_m"][i] for i in range(2)]))
+    if len(pairs) < 3:
+        return None
+    slopes = []
+    for axis in range(2):
+        xs = [p[0][axis] for p in pairs]
+        hs = [p[1][axis] for p in pairs]
+        mean_x, mean_h = sum(xs) / len(xs), sum(hs) / len(hs)
+        var = sum((x - mean_x) ** 2 for x in xs)
+        if var <= 0.0:
+            return None
+        slopes.append(sum((x - mean_x) * (h - mean_h) for x, h in zip(xs, hs)) / var)
+    return len(pairs), slopes[0], slopes[1]
+
+
 def main(argv):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("reports", nargs="+")
@@ -120,6 +155,14 @@ def main(argv):
         for row in rows(report, edges):
             print(row)
         print()
+        slopes = reach_slopes(report.get("episodes", []))
+        if slopes is not None:
+            # Rounded first, so that a slope of -0.001 reads 0.00, not -0.00.
+            count, x, y = slopes[0], round(slopes[1], 2) + 0.0, round(slopes[2], 2) + 0.0
+            print(f"Where the gripper first closed against where the object started, over the "
+                  f"{count} episodes that closed it: slope {x:.2f} in x, {y:.2f} in y (1: the "
+                  f"reach follows the object; 0: the same place whatever the placement).")
+            print()
     return 0
 
 

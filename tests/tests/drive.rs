@@ -149,6 +149,17 @@ fn drive_the_robot() -> (Value, Vec<Value>) {
 #[ignore = "needs the test venv's Python: scripts/check.sh runs it"]
 fn the_placement_table_reads_the_drive_report() {
     let (report, _) = drive_the_robot();
+    let text = placement_table(&report);
+    // The object started 2 cm from the table's centre; the episode failed, never grasped, came
+    // within 5 cm, and first closed the gripper 1 cm beside the object's centre.
+    assert!(
+        text.contains("| 0-3 cm | 1 | 0 | 0 | 5.0 | 1, 1.0 cm |"),
+        "{text}"
+    );
+}
+
+/// `bench/success_by_placement.py` on a report written here, printed.
+fn placement_table(report: &Value) -> String {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("drive.json");
     std::fs::write(&path, report.to_string()).unwrap();
@@ -157,12 +168,39 @@ fn the_placement_table_reads_the_drive_report() {
         .arg(&path)
         .output()
         .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(out.status.success(), "{text}");
-    // The object started 2 cm from the table's centre; the episode failed, never grasped, came
-    // within 5 cm, and first closed the gripper 1 cm beside the object's centre.
+    text
+}
+
+#[test]
+#[ignore = "needs the test venv's Python: scripts/check.sh runs it"]
+fn the_placement_table_says_how_far_the_reach_follows_the_object() {
+    // Three closings: the hand at x 1, 5.5, 1 cm for cubes at x 0, 9, 0 cm (it went half as far
+    // as the cube), and at y 2 cm whatever the cube's y (0, 0, 9 cm). A fourth never closed.
+    let episode = |start: [f64; 2], closed_at: Value, grasped: bool| {
+        json!({"succeeded": grasped, "objects_start_m": [[start[0], start[1], 0.82]],
+               "progress": {"closest_m": 0.03, "grasped": grasped, "closed_at_m": closed_at}})
+    };
+    let report = json!({"model": "m", "episodes": [
+        episode([0.0, 0.0], json!([0.01, 0.02, 0.0]), false),
+        episode([0.09, 0.0], json!([-0.035, 0.02, 0.0]), false),
+        episode([0.0, 0.09], json!([0.01, -0.07, 0.0]), true),
+        episode([0.08, 0.0], json!(null), false),
+    ]});
+    let text = placement_table(&report);
     assert!(
-        text.contains("| 0-3 cm | 1 | 0 | 0 | 5.0 | 1, 1.0 cm |"),
+        text.contains("over the 3 episodes that closed it: slope 0.50 in x, 0.00 in y"),
+        "{text}"
+    );
+    // The closings without a grasp: 2.2 cm beside the cube near the centre, 4.0 cm beside the
+    // one 9 cm out; the grasped one and the one that never closed are not counted.
+    assert!(
+        text.contains("| 0-3 cm | 1 | 0 | 0 | 3.0 | 1, 2.2 cm |"),
+        "{text}"
+    );
+    assert!(
+        text.contains("| 6-10 cm | 3 | 1 | 1 | 3.0 | 1, 4.0 cm |"),
         "{text}"
     );
 }
