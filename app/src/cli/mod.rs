@@ -214,4 +214,31 @@ mod tests {
         assert!(parse_ghosts(&["4".into(), "none".into()]).is_err());
         assert!(parse_ghosts(&["0".into()]).is_err());
     }
+
+    #[test]
+    fn a_source_share_needs_des_and_a_fraction() {
+        let options = |extra: &[&str]| {
+            let cli = Cli::try_parse_from(
+                ["umr", "train", "a.npz", "--out", "m"]
+                    .iter()
+                    .chain(extra)
+                    .copied(),
+            )
+            .unwrap();
+            let Some(Command::Train(args)) = cli.command else {
+                panic!("not train");
+            };
+            crate::commands::train::TrainOptions::try_from(args)
+        };
+        let taken = options(&["--des", "10", "--source-share", "0.5"]).unwrap();
+        assert_eq!(taken.source_share, Some(0.5));
+        assert_eq!(options(&[]).unwrap().source_share, None);
+        let alone = options(&["--source-share", "0.5"]).unwrap_err();
+        assert!(alone.to_string().contains("needs --des"), "{alone}");
+        for bad in ["1.5", "-0.1", "NaN"] {
+            let share = format!("--source-share={bad}");
+            let error = options(&["--des", "2", &share]).unwrap_err();
+            assert!(error.to_string().contains("[0, 1]"), "{bad}: {error}");
+        }
+    }
 }

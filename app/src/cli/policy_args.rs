@@ -76,6 +76,11 @@ pub struct TrainArgs {
     /// DES variants per source episode, made in memory for training (seeded by --seed).
     #[arg(long, default_value_t = 0)]
     pub des: usize,
+    /// With --des: the share of each batch drawn from the source demonstrations' own samples,
+    /// the rest from their variants, in [0, 1] (default: in proportion to their numbers, N / (N
+    /// + 1) variants with --des N).
+    #[arg(long)]
+    pub source_share: Option<f64>,
     /// Cache the segmentation teacher's foregrounds here (default: `$UMR_CACHE_DIR/teacher`,
     /// `$XDG_CACHE_HOME/umr/teacher` or `~/.cache/umr/teacher`).
     #[arg(long, conflicts_with = "no_teacher_cache")]
@@ -97,6 +102,19 @@ impl TryFrom<TrainArgs> for TrainOptions {
                 "--learning-rate must be a positive number, not {}",
                 args.learning_rate
             )));
+        }
+        if let Some(share) = args.source_share {
+            if args.des == 0 {
+                return Err(AppError::InvalidArgument(
+                    "--source-share needs --des: without variants every sample is a source's"
+                        .into(),
+                ));
+            }
+            if !(0.0..=1.0).contains(&share) {
+                return Err(AppError::InvalidArgument(format!(
+                    "--source-share must be a fraction in [0, 1], not {share}"
+                )));
+            }
         }
         for (flag, value) in [
             ("--steps", args.steps),
@@ -133,6 +151,7 @@ impl TryFrom<TrainArgs> for TrainOptions {
                 }
             },
             des: args.des,
+            source_share: args.source_share,
             learning_rate: args.learning_rate,
             teacher_cache: teacher_cache(args.teacher_cache, args.no_teacher_cache),
             force: args.force,

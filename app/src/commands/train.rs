@@ -1,8 +1,9 @@
 //! `umr train DATA... --out DIR [--des N] [--steps S] [--seed S] [--batch B] [--stride K]
 //! [--size tiny]`: train the policy ([`umr_core::policy`]) on demonstrations (files, or
 //! directories of them) and, with `--des N`, N Data-Efficient Strategy variants of each made in
-//! memory, with the foreground from each file's `foreground` layer or else the segmentation
-//! teacher (cached, [`super::teacher_cache`]).
+//! memory (`--source-share F`: that fraction of each batch from the sources' own samples,
+//! [`BatchDraw`]), with the foreground from each file's `foreground` layer or else the
+//! segmentation teacher (cached, [`super::teacher_cache`]).
 //! Writes `DIR/loss.csv` (every step's loss per term), `DIR/loss.png`, and the checkpoint
 //! `DIR/model.safetensors` + `DIR/config.json` every tenth of the run and at the end, each file
 //! atomically: Ctrl-C stops after the current step and leaves a complete checkpoint.
@@ -19,6 +20,7 @@ use umr_core::episode::npy::{ArrayData, NpyArray};
 use umr_core::episode::{Layer, read_npz_file};
 use umr_core::error::{EpisodeError, InFile};
 use umr_core::fs::write_atomic;
+use umr_core::policy::batch_draw::BatchDraw;
 use umr_core::policy::checkpoint::{CONFIG_FILE, CheckpointMeta, WEIGHTS_FILE, save};
 use umr_core::policy::config::PolicyConfig;
 use umr_core::policy::dataset::episode_samples;
@@ -49,6 +51,9 @@ pub struct TrainOptions {
     pub policy: PolicyConfig,
     /// DES variants per source episode, made in memory (0: none).
     pub des: usize,
+    /// The share of each batch drawn from the source demonstrations' own samples, the rest from
+    /// their DES variants (none: in proportion to their numbers; [`BatchDraw`]).
+    pub source_share: Option<f64>,
     /// Peak learning rate.
     pub learning_rate: f64,
     /// Where the teacher's foregrounds are cached.
@@ -73,6 +78,8 @@ pub fn episode_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, AppError> {
 /// What the training data came to: the samples and how each file's foreground was found.
 struct Loaded {
     samples: Vec<TrainingSample>,
+    /// Per sample: whether it is a source demonstration's (else a DES variant's).
+    is_source: Vec<bool>,
     /// Per file: where its foreground came from, DES variants made and drawn in vain.
     files: Vec<serde_json::Value>,
     variants: usize,
@@ -85,6 +92,7 @@ struct Loaded {
 fn load_samples(files: &[PathBuf], options: &TrainOptions) -> Result<Loaded, AppError> {
     let mut loaded = Loaded {
         samples: Vec::new(),
+        is_source: Vec::new(),
         files: Vec::new(),
         variants: 0,
     };
@@ -97,6 +105,7 @@ fn load_samples(files: &[PathBuf], options: &TrainOptions) -> Result<Loaded, App
             episode_samples(&episode, &foreground, &options.policy, options.stride, seed)
                 .map_err(in_file)?,
         );
+        loaded.is_source.resize(loaded.samples.len(), true);
         let (mut made, mut rejected) = (0, 0);
         if options.des > 0 {
             if episode.layer(FOREGROUND).is_none() {
@@ -135,6 +144,7 @@ fn load_samples(files: &[PathBuf], options: &TrainOptions) -> Result<Loaded, App
                     )
                     .map_err(in_file)?,
                 );
+                loaded.is_source.resize(loaded.samples.len(), false);
                 made += 1;
             }
         }
@@ -204,9 +214,12 @@ pub fn run(
     let started = Instant::now();
     let Loaded {
         samples,
+        is_source,
         files: file_reports,
         variants,
     } = load_samples(&files, options)?;
+    let draw = BatchDraw::new(&is_source, options.source_share)
+        .map_err(|e| AppError::InvalidArgument(e.to_string()))?;
     let stats = stream_statistics(&samples)
         .ok_or_else(|| AppError::InvalidArgument("the episodes give no training chunk".into()))?;
     let mut training = TrainingConfig::for_steps(options.steps);
@@ -226,6 +239,7 @@ pub fn run(
             "episodes": files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
             "des": options.des,
             "des_variants": variants,
+            "source_share": options.source_share,
             "samples": samples.len(),
         }),
     };
@@ -236,7 +250,7 @@ pub fn run(
     let training_started = Instant::now();
     for step in 0..options.steps {
         let batch: Vec<TrainingSample> = (0..options.batch)
-            .filter_map(|_| rng.index(samples.len()).map(|i| samples[i].clone()))
+            .filter_map(|_| draw.draw(&mut rng).map(|i| samples[i].clone()))
             .collect();
         let losses = trainer.step(&batch)?;
         rows.push((step, training.schedule.rate(step), losses));
@@ -258,6 +272,8 @@ pub fn run(
         "des_variants": variants,
         "files": file_reports,
         "samples": samples.len(),
+        "source_samples": is_source.iter().filter(|s| **s).count(),
+        "expected_source_share": draw.expected_source_share(),
         "parameters": trainer.params.count(),
         "steps": taken,
         "stopped_early": taken < options.steps,
@@ -293,6 +309,7 @@ mod tests {
             stride: 16,
             policy: PolicyConfig::tiny(),
             des: 0,
+            source_share: None,
             learning_rate: 1e-3,
             teacher_cache: TeacherCache::new(Some(dir.path().join("cache"))),
             force: false,
@@ -366,12 +383,13 @@ mod tests {
         // A second run into the same directory needs --force; this one adds two DES variants
         // of the source (made in memory, each as many samples as the source), reads the
         // teacher's foreground from the cache, and a stop request ends it after one step with
-        // a complete checkpoint.
+        // a complete checkpoint. Half of each batch is drawn from the source's own samples.
         let error = run(&options, &mut |_, _| {}, &AtomicBool::new(false)).unwrap_err();
         assert!(error.to_string().contains("--force"), "{error}");
         let forced = TrainOptions {
             force: true,
             des: 2,
+            source_share: Some(0.5),
             ..options.clone()
         };
         let summary = run(&forced, &mut |_, _| {}, &AtomicBool::new(true)).unwrap();
@@ -381,9 +399,12 @@ mod tests {
         assert_eq!(summary["files"][0]["foreground"], "cache", "{summary}");
         assert_eq!(summary["des_variants"], 2, "{summary}");
         assert_eq!(summary["samples"], 3 * 14, "{summary}");
+        assert_eq!(summary["source_samples"], 14, "{summary}");
+        assert_eq!(summary["expected_source_share"], 0.5, "{summary}");
         let config: serde_json::Value =
             serde_json::from_slice(&std::fs::read(options.out.join("config.json")).unwrap())
                 .unwrap();
         assert_eq!(config["training"]["steps"], 1);
+        assert_eq!(config["training"]["source_share"], 0.5, "{config}");
     }
 }

@@ -7,6 +7,8 @@
 //! - [`sampling`]: normal, Gamma and Beta draws from the project's seeded generator (candle's
 //!   CPU generator cannot be seeded), for weights, the prior and the flow time.
 //! - [`schedule`]: the learning rate, a linear warm-up into a cosine decay.
+//! - [`batch_draw`]: which sample each batch slot takes, optionally a fixed share from the
+//!   source demonstrations against their DES variants.
 //! - [`coupling`]: `Φ_C` as the affine map it is on the 10-D action (eq. 9), the per-stream
 //!   normalisation, and the coupled prior `z^W = Φ_C(z^E)`.
 //! - [`chunk_targets`]: the Ego and World target chunks of a frame (`a^E`, `a^W = Φ_C(a^E)`),
@@ -20,6 +22,7 @@ pub use candle_core::Error as CandleError;
 
 pub mod attention;
 pub mod batch;
+pub mod batch_draw;
 pub mod checkpoint;
 pub mod chunk_targets;
 pub mod config;
