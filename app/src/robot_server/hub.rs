@@ -72,7 +72,29 @@ struct Client {
     outbox: Arc<Outbox>,
     authed: bool,
     level: Level,
-    last_heartbeat: Option<Instant>,
+    /// When its last heartbeat arrived: on the hub's clock (simulated time with
+    /// `--use-sim-time`) and on the wall clock.
+    last_heartbeat: Option<Beat>,
+}
+
+/// A heartbeat's arrival on both clocks. The driver beats on the wall clock while the watchdog
+/// counts simulated time, and the simulator's `/clock` reaches the hub on its own connection:
+/// when its messages arrive in a burst (its process stalled, then sent what it had), beats that
+/// arrived on time carry the older simulated time. So a beat is stale only when it is older than
+/// the timeout on both clocks. Without simulated time the two are the same; with it, a driver
+/// that stops beating is still stopped after the timeout of simulated time, since a simulator
+/// never runs faster than real time.
+#[derive(Debug, Clone, Copy)]
+struct Beat {
+    clock: Instant,
+    wall: Instant,
+}
+
+impl Beat {
+    fn fresh(self, now: Instant, wall: Instant, timeout: Duration) -> bool {
+        now.saturating_duration_since(self.clock) <= timeout
+            || wall.saturating_duration_since(self.wall) <= timeout
+    }
 }
 
 #[derive(Debug)]
@@ -406,7 +428,7 @@ impl Hub {
                 c.outbox.unsubscribe(&topic, id.as_deref());
             }
             Op::Publish { id, topic, msg } => {
-                self.publish_from(client, id.as_deref(), &topic, msg, now);
+                self.publish_from(client, id.as_deref(), &topic, msg, now, wall);
             }
             Op::CallService { id, service, args } => self.call_service(client, id, &service, &args),
             Op::AdvertiseService {
@@ -499,6 +521,7 @@ impl Hub {
         topic: &str,
         msg: Value,
         now: Instant,
+        wall: Instant,
     ) {
         if !self.topic_types.contains_key(topic) {
             let text =
@@ -508,7 +531,9 @@ impl Hub {
         }
         let field = Field::root("msg", &msg);
         match topic {
-            t if topics::COMMAND_TOPICS.contains(&t) => self.command(client, id, topic, msg, now),
+            t if topics::COMMAND_TOPICS.contains(&t) => {
+                self.command(client, id, topic, msg, now, wall);
+            }
             topics::CLOCK => match messages::read_clock(&field) {
                 Ok(stamp) => self.set_clock(client, id, stamp, &msg),
                 Err(e) => self.refuse(client, id, topic, &e.to_string()),
@@ -516,7 +541,7 @@ impl Hub {
             topics::HEARTBEAT => match messages::read_uint64(&field) {
                 Ok(_) => {
                     if let Some(c) = self.clients.get_mut(&client) {
-                        c.last_heartbeat = Some(now);
+                        c.last_heartbeat = Some(Beat { clock: now, wall });
                     }
                     self.relay(topic, &msg);
                 }
@@ -568,6 +593,7 @@ impl Hub {
         topic: &str,
         msg: Value,
         now: Instant,
+        wall: Instant,
     ) {
         let admitted = match self.gate.admit(topic, &msg) {
             Ok(a) => a,
@@ -581,7 +607,7 @@ impl Hub {
             self.stop_motion("stop requested");
             return;
         }
-        if !self.may_command(client, id, topic, now) {
+        if !self.may_command(client, id, topic, now, wall) {
             return;
         }
         self.stats.admitted += 1;
@@ -676,6 +702,7 @@ impl Hub {
         id: Option<&str>,
         topic: &str,
         now: Instant,
+        wall: Instant,
     ) -> bool {
         if self.sim_clock.as_ref().is_some_and(|c| c.latest.is_none()) {
             let why = format!(
@@ -685,11 +712,12 @@ impl Hub {
             self.refuse(client, id, topic, &why);
             return false;
         }
+        let timeout = self.config.heartbeat_timeout;
         let fresh = self
             .clients
             .get(&client)
             .and_then(|c| c.last_heartbeat)
-            .is_some_and(|t| now.saturating_duration_since(t) <= self.config.heartbeat_timeout);
+            .is_some_and(|beat| beat.fresh(now, wall, timeout));
         if !fresh {
             let why = format!(
                 "no heartbeat on {} from this client in the last {} ms: publish it at 10 Hz or more while commanding",
@@ -937,11 +965,12 @@ impl Hub {
             .min(0.1);
         self.last_tick = Some(now);
         if let Some(c) = self.commander {
+            let timeout = self.config.heartbeat_timeout;
             let alive = self
                 .clients
                 .get(&c.client)
                 .and_then(|cl| cl.last_heartbeat)
-                .is_some_and(|t| now.saturating_duration_since(t) <= self.config.heartbeat_timeout);
+                .is_some_and(|beat| beat.fresh(now, wall, timeout));
             if !self.motion_active(now) {
                 self.commander = None;
             } else if !alive {
@@ -1374,5 +1403,72 @@ mod tests {
         beat(&mut hub, app, wall);
         hub.handle_text(app, &command, wall);
         assert!(texts(&app_box).iter().any(|m| m.contains("no /clock")));
+    }
+
+    #[test]
+    fn with_sim_time_beats_on_time_survive_a_burst_of_the_simulators_clock() {
+        let mut hub = Hub::new(ServerConfig {
+            simulate: false,
+            use_sim_time: true,
+            ..ServerConfig::default()
+        });
+        let (robot, _robot_box) = hub.connect();
+        let (app, app_box) = hub.connect();
+        let wall0 = Instant::now();
+        let home = umr_core::geometry::Pose::translation(0.0, 0.0, 1.0);
+        let state = json!({"op": "publish", "topic": topics::EE_STATE, "msg": PoseStamped {
+            header: Header { stamp: Stamp { seconds: 0.0 }, frame_id: "world".into() },
+            pose: home,
+        }.to_json()})
+        .to_string();
+        clock(&mut hub, robot, 10.0, wall0);
+        hub.handle_text(robot, &state, wall0);
+        arm(&mut hub, app, wall0);
+        beat(&mut hub, app, wall0);
+        let trajectory = EeTrajectoryMsg {
+            header: Header {
+                stamp: Stamp { seconds: 0.0 },
+                frame_id: "world".into(),
+            },
+            points: (0..=20)
+                .map(|i| EePoint {
+                    time_s: 0.1 * f64::from(i),
+                    pose: umr_core::geometry::Pose::translation(0.001 * f64::from(i), 0.0, 0.0)
+                        * home,
+                })
+                .collect(),
+        };
+        let command =
+            json!({"op": "publish", "topic": topics::EE_TRAJECTORY, "msg": trajectory.to_json()})
+                .to_string();
+        hub.handle_text(app, &command, wall0);
+        assert_eq!(hub.stats().admitted, 1, "{:?}", texts(&app_box));
+        // The driver beats every 50 ms of wall time; the simulator's clock messages stall for
+        // 200 ms and then arrive at once, 200 ms of simulated time later than the last beat's.
+        let mut wall = wall0;
+        for _ in 0..4 {
+            wall += Duration::from_millis(50);
+            beat(&mut hub, app, wall);
+            hub.tick(wall);
+        }
+        for k in 1..=4 {
+            clock(&mut hub, robot, 10.0 + 0.05 * f64::from(k), wall);
+            hub.tick(wall);
+        }
+        assert_eq!(
+            hub.stats().stops,
+            0,
+            "the beats came on time: {:?}",
+            texts(&app_box)
+        );
+        // Then the beats stop: 60 ms later on both clocks, still running; 120 ms, stopped.
+        wall += Duration::from_millis(60);
+        clock(&mut hub, robot, 10.26, wall);
+        hub.tick(wall);
+        assert_eq!(hub.stats().stops, 0);
+        wall += Duration::from_millis(60);
+        clock(&mut hub, robot, 10.32, wall);
+        hub.tick(wall);
+        assert_eq!(hub.stats().stops, 1, "{:?}", texts(&app_box));
     }
 }
