@@ -87,7 +87,7 @@ n, d, train_s = sys.argv[2:5]
 eps = r["episodes"]
 ok = r["succeeded"]
 p50, p99 = r["latency_ms"]["p50"], r["latency_ms"]["p99"]
-refused = sum(1 for e in eps if e.get("refused"))
+refused = sum(1 for e in eps if e.get("refused") or e.get("stopped"))
 s = summary(eps)
 held, reported = s["grasped"], s["reported"]
 grasped = f"{held}/{reported}" if reported else "-"
@@ -107,7 +107,7 @@ wall_s=$(( $(date +%s) - started ))
         "$max_chunks chunks each; trained $steps steps × batch $batch, seed 0;" \
         "drive flags: ${*:-none}. $(date -u +%Y-%m-%d), wall time $wall_s s."
     echo
-    echo "| demos | DES per demo | succeeded | rate | grasped | closest approach when never grasped, median (cm) | closed without a grasp: episodes, median offset at closing | episodes ended by a refusal | latency p50 / p99 (ms) | training (s) |"
+    echo "| demos | DES per demo | succeeded | rate | grasped | closest approach when never grasped, median (cm) | closed without a grasp: episodes, median offset at closing | episodes ended by a refusal or a link stop | latency p50 / p99 (ms) | training (s) |"
     echo "|---|---|---|---|---|---|---|---|---|---|"
     printf '%s' "$rows"
     echo

@@ -36,12 +36,14 @@ fn model_dir() -> PathBuf {
 }
 
 /// The robot: reports `pose` and the sample's first frame (in `cloud_frame`) until `done`,
-/// collecting the trajectories it is sent.
+/// collecting the trajectories it is sent; a new episode's seed goes into its status. With
+/// `estop`, every trajectory it gets is e-stopped (and the e-stop released at once).
 fn robot(
     url: String,
     pose: Pose,
     cloud_frame: &str,
     done: Arc<AtomicBool>,
+    estop: bool,
 ) -> JoinHandle<Vec<Value>> {
     let episode = read_npz_file(&sample_path()).unwrap();
     let cloud = PointCloud {
@@ -62,29 +64,45 @@ fn robot(
     }
     .to_json();
     // A simulator's status: how far the episode got, which the report passes on.
-    let status = json!({"data": json!({
-        "seed": 0, "step": 1, "succeeded": false,
-        "objects_start_m": [[0.01, -0.02, 0.82]],
-        "progress": {"closest_m": 0.05, "grasped": false, "lifted_m": 0.0, "closed_at_m": [0.006, 0.008, 0.02]},
-    })
-    .to_string()});
+    let status = |seed: u64| {
+        json!({"data": json!({
+            "seed": seed, "step": 1, "succeeded": false,
+            "objects_start_m": [[0.01, -0.02, 0.82]],
+            "progress": {"closest_m": 0.05, "grasped": false, "lifted_m": 0.0, "closed_at_m": [0.006, 0.008, 0.02]},
+        })
+        .to_string()})
+    };
     std::thread::spawn(move || {
         let mut raw = Raw::connect(&url);
         raw.send(&json!({"op": "subscribe", "topic": topics::EE_TRAJECTORY, "queue_length": 100}));
+        raw.send(&json!({"op": "subscribe", "topic": topics::EPISODE_SEED}));
         let mut received = Vec::new();
-        let mut tick = 0_u32;
+        let (mut tick, mut seed) = (0_u32, 0);
         while !done.load(Ordering::Relaxed) {
             raw.publish(topics::EE_STATE, state.clone());
             if tick.is_multiple_of(10) {
                 raw.publish(topics::POINTS, cloud.clone());
-                raw.publish(topics::EPISODE_STATUS, status.clone());
+                raw.publish(topics::EPISODE_STATUS, status(seed));
             }
             tick += 1;
-            if let Some(m) = raw.wait(Duration::from_millis(20), |m| {
-                m["topic"] == topics::EE_TRAJECTORY
-            }) && m["msg"]["points"].as_array().is_some_and(|p| !p.is_empty())
-            {
+            let Some(m) = raw.wait(Duration::from_millis(20), |m| {
+                m["topic"] == topics::EE_TRAJECTORY || m["topic"] == topics::EPISODE_SEED
+            }) else {
+                raw.seen.clear();
+                continue;
+            };
+            if m["topic"] == topics::EPISODE_SEED {
+                seed = m["msg"]["data"].as_u64().unwrap();
+                tick = 0;
+            } else if m["msg"]["points"].as_array().is_some_and(|p| !p.is_empty()) {
                 received.push(m["msg"].clone());
+                if estop {
+                    assert_eq!(
+                        raw.call(topics::ESTOP, json!({}))["values"]["success"],
+                        true
+                    );
+                    raw.call(topics::CLEAR_ESTOP, json!({}));
+                }
             }
             raw.seen.clear();
         }
@@ -137,7 +155,7 @@ fn drive_the_robot() -> (Value, Vec<Value>) {
     let pose = episode.world_from_ee()[0];
     let server = server();
     let done = Arc::new(AtomicBool::new(false));
-    let robot = robot(server.url(), pose, "world", Arc::clone(&done));
+    let robot = robot(server.url(), pose, "world", Arc::clone(&done), false);
     let stop = AtomicBool::new(false);
     let report: Value =
         serde_json::from_str(&drive::run(&options(server.url()), &stop).unwrap()).unwrap();
@@ -265,6 +283,65 @@ fn the_policy_drives_the_robot_from_its_view_chunk_by_chunk() {
 }
 
 #[test]
+fn an_episode_the_link_stops_is_recorded_and_the_drive_never_rearms() {
+    let episode = read_npz_file(&sample_path()).unwrap();
+    let server = server();
+    let done = Arc::new(AtomicBool::new(false));
+    let robot = robot(
+        server.url(),
+        episode.world_from_ee()[0],
+        "world",
+        Arc::clone(&done),
+        true,
+    );
+    let stop = AtomicBool::new(false);
+    // Two seeded episodes: the first one's motion is e-stopped; the e-stop disarms the gate and
+    // the drive does not arm it again, so the second one's first chunk is refused.
+    let two = DriveOptions {
+        episodes: Some(2),
+        ..options(server.url())
+    };
+    let report: Value = serde_json::from_str(&drive::run(&two, &stop).unwrap()).unwrap();
+    let episodes = report["episodes"].as_array().unwrap();
+    assert_eq!(episodes.len(), 2, "{report}");
+    assert_eq!(episodes[0]["seed"], 3, "{report}");
+    assert_eq!(episodes[0]["chunks"], 1, "{report}");
+    let first = episodes[0]["stopped"].as_str().unwrap();
+    // The e-stop stops the motion, or refuses the chunk's gripper half that comes just after
+    // (latched, or already released and so disarmed).
+    assert!(
+        first.contains("e-stop") || first.contains("disarmed"),
+        "{report}"
+    );
+    assert_eq!(
+        episodes[0]["progress"]["closest_m"], 0.05,
+        "its progress is kept: {report}"
+    );
+    let second = episodes[1]["stopped"].as_str().unwrap();
+    assert!(second.contains("disarmed"), "{report}");
+    assert_eq!(report["succeeded"], 0);
+
+    // With three in a row the run gives up, naming the last reason: armed at its start, its
+    // first chunk is e-stopped, the next two are refused.
+    let four = DriveOptions {
+        episodes: Some(4),
+        ..options(server.url())
+    };
+    let error = drive::run(&four, &stop).unwrap_err().to_string();
+    done.store(true, Ordering::Relaxed);
+    assert!(
+        error.contains("3 episodes in a row were stopped by the link")
+            && error.contains("disarmed"),
+        "{error}"
+    );
+    assert_eq!(
+        robot.join().unwrap().len(),
+        2,
+        "only each run's first chunk reached the robot"
+    );
+}
+
+#[test]
 fn a_view_in_another_frame_than_the_robots_pose_is_refused_by_name() {
     let episode = read_npz_file(&sample_path()).unwrap();
     let server = server();
@@ -274,6 +351,7 @@ fn a_view_in_another_frame_than_the_robots_pose_is_refused_by_name() {
         episode.world_from_ee()[0],
         "camera",
         Arc::clone(&done),
+        false,
     );
     let stop = AtomicBool::new(false);
     let error = drive::run(&options(server.url()), &stop)

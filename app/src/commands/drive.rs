@@ -11,6 +11,13 @@
 //! simulator reports an episode's `progress` (closest approach to the carried object, whether it
 //! was grasped, how high it rose), each episode's line and JSON carry it, so a failure that never
 //! reached the object reads apart from one that dropped it.
+//!
+//! With `--episodes N`, an episode whose motion the link stops or refuses (the watchdog, an
+//! e-stop, a disarmed gate) ends as `stopped` with the server's reason and the run goes on with
+//! the next episode, so one stop does not lose a long evaluation; the drive arms once, at the
+//! start, and never again, so after an e-stop every later chunk is refused. After
+//! [`MAX_STOPPED_IN_A_ROW`] stopped episodes in a row the run ends with the last reason. A
+//! dropped connection, Ctrl-C, or a single drive (no `--episodes`) ends the run at once.
 
 use std::fmt::Write as _;
 use std::io::BufRead as _;
@@ -66,6 +73,8 @@ struct EpisodeRun {
     succeeded: bool,
     chunks: usize,
     refused: Option<String>,
+    /// Why the link stopped or refused its motion (`--episodes` only; see the module docs).
+    stopped: Option<String>,
     /// The simulator's `progress` in the episode's last status (`docs/robot-link.md`).
     progress: Option<Value>,
     /// Where the simulator placed the objects (`objects_start_m` of the status), so a report
@@ -77,7 +86,7 @@ impl EpisodeRun {
     /// "episode 5003: did not succeed after 8 chunk(s); closest 4.1 cm, never grasped, ...".
     fn line(&self) -> String {
         format!(
-            "episode{}: {} after {} chunk(s){}{}",
+            "episode{}: {} after {} chunk(s){}{}{}",
             self.seed.map_or(String::new(), |s| format!(" {s}")),
             if self.succeeded {
                 "succeeded"
@@ -88,6 +97,9 @@ impl EpisodeRun {
             self.refused
                 .as_deref()
                 .map_or(String::new(), |r| format!(" ({r})")),
+            self.stopped
+                .as_deref()
+                .map_or(String::new(), |r| format!(" (stopped: {r})")),
             self.progress
                 .as_ref()
                 .and_then(progress_text)
@@ -101,6 +113,7 @@ impl EpisodeRun {
             "succeeded": self.succeeded,
             "chunks": self.chunks,
             "refused": self.refused,
+            "stopped": self.stopped,
             "progress": self.progress,
             "objects_start_m": self.objects_start_m,
         })
@@ -157,6 +170,9 @@ fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
     Some(sorted[rank - 1])
 }
 
+/// Stopped episodes in a row after which `umr drive --episodes` gives up.
+pub const MAX_STOPPED_IN_A_ROW: usize = 3;
+
 /// The instruction without `--instruction` and a simulator that names its task.
 pub const DEFAULT_INSTRUCTION: &str = "pick up the cube and place it on the table";
 
@@ -203,6 +219,7 @@ pub fn run(options: &DriveOptions, stop: &AtomicBool) -> Result<String, AppError
     let mut runs = Vec::new();
     let mut text = String::new();
     let result = (|| {
+        let mut stopped_in_a_row = 0;
         for i in 0..options.episodes.unwrap_or(1) {
             let seed = options.episodes.map(|_| options.seed.wrapping_add(i));
             if let Some(seed) = seed {
@@ -219,9 +236,20 @@ pub fn run(options: &DriveOptions, stop: &AtomicBool) -> Result<String, AppError
                 &mut text,
             )?;
             let _ = writeln!(text, "{}", run.line());
+            let stopped = run.stopped.clone();
             runs.push(run);
             if stop.load(Ordering::Relaxed) {
                 break;
+            }
+            if let Some(why) = stopped {
+                stopped_in_a_row += 1;
+                if stopped_in_a_row >= MAX_STOPPED_IN_A_ROW {
+                    return Err(link_error(format!(
+                        "{stopped_in_a_row} episodes in a row were stopped by the link; the last: {why}"
+                    )));
+                }
+            } else {
+                stopped_in_a_row = 0;
             }
         }
         Ok::<(), AppError>(())
@@ -230,6 +258,10 @@ pub fn run(options: &DriveOptions, stop: &AtomicBool) -> Result<String, AppError
     result?;
     latencies_ms.sort_by(f64::total_cmp);
     let succeeded = runs.iter().filter(|r| r.succeeded).count();
+    let stopped = runs.iter().filter(|r| r.stopped.is_some()).count();
+    if stopped > 0 {
+        let _ = writeln!(text, "{stopped} episode(s) stopped by the link");
+    }
     let reported: Vec<bool> = runs.iter().filter_map(grasped).collect();
     if !reported.is_empty() {
         let _ = writeln!(
@@ -285,6 +317,27 @@ fn start_episode(link: &mut RobotLink, seed: u32, timeout: Duration) -> Result<(
             Ok(reported && l.robot().clouds_received > clouds_before)
         },
     )
+}
+
+/// Follow a chunk; `Some(why)` when the link stopped or refused it while evaluating seeded
+/// episodes (the episode ends, the run goes on: module docs), an error otherwise.
+fn follow_or_stop(
+    link: &mut RobotLink,
+    trajectory: &umr_core::robot::trajectory::Trajectory,
+    options: &DriveOptions,
+    stop: &AtomicBool,
+) -> Result<Option<String>, AppError> {
+    match follow(link, trajectory, options.timeout, stop) {
+        Ok(_) => Ok(None),
+        Err(AppError::RobotLink(why))
+            if options.episodes.is_some()
+                && link.is_connected()
+                && !stop.load(Ordering::Relaxed) =>
+        {
+            Ok(Some(why))
+        }
+        Err(e) => Err(e),
+    }
 }
 
 /// Chunks until success or the limit; the chunk's latencies are pushed to `latencies_ms`.
@@ -367,7 +420,11 @@ fn drive_episode(
             break;
         }
         latencies_ms.push(observed_at.elapsed().as_secs_f64() * 1e3);
-        follow(link, &trajectory, options.timeout, stop)?;
+        if let Some(why) = follow_or_stop(link, &trajectory, options, stop)? {
+            run.chunks += 1;
+            run.stopped = Some(why);
+            break;
+        }
         gripper_command = actions.last().map_or(gripper_command, |a| a.gripper);
         run.chunks += 1;
     }
