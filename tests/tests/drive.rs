@@ -110,6 +110,24 @@ fn robot(
     })
 }
 
+/// A server and [`robot`] at the sample's first pose, its view in `cloud_frame`.
+fn robot_at_the_samples_start(
+    cloud_frame: &str,
+    estop: bool,
+) -> (RobotServer, Arc<AtomicBool>, JoinHandle<Vec<Value>>) {
+    let episode = read_npz_file(&sample_path()).unwrap();
+    let server = server();
+    let done = Arc::new(AtomicBool::new(false));
+    let robot = robot(
+        server.url(),
+        episode.world_from_ee()[0],
+        cloud_frame,
+        Arc::clone(&done),
+        estop,
+    );
+    (server, done, robot)
+}
+
 fn server() -> RobotServer {
     RobotServer::start(ServerConfig {
         listen: "127.0.0.1:0".parse().unwrap(),
@@ -284,16 +302,7 @@ fn the_policy_drives_the_robot_from_its_view_chunk_by_chunk() {
 
 #[test]
 fn an_episode_the_link_stops_is_recorded_and_the_drive_never_rearms() {
-    let episode = read_npz_file(&sample_path()).unwrap();
-    let server = server();
-    let done = Arc::new(AtomicBool::new(false));
-    let robot = robot(
-        server.url(),
-        episode.world_from_ee()[0],
-        "world",
-        Arc::clone(&done),
-        true,
-    );
+    let (server, done, robot) = robot_at_the_samples_start("world", true);
     let stop = AtomicBool::new(false);
     // Two seeded episodes: the first one's motion is e-stopped; the e-stop disarms the gate and
     // the drive does not arm it again, so the second one's first chunk is refused.
@@ -343,16 +352,7 @@ fn an_episode_the_link_stops_is_recorded_and_the_drive_never_rearms() {
 
 #[test]
 fn a_view_in_another_frame_than_the_robots_pose_is_refused_by_name() {
-    let episode = read_npz_file(&sample_path()).unwrap();
-    let server = server();
-    let done = Arc::new(AtomicBool::new(false));
-    let robot = robot(
-        server.url(),
-        episode.world_from_ee()[0],
-        "camera",
-        Arc::clone(&done),
-        false,
-    );
+    let (server, done, robot) = robot_at_the_samples_start("camera", false);
     let stop = AtomicBool::new(false);
     let error = drive::run(&options(server.url()), &stop)
         .unwrap_err()

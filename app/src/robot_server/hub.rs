@@ -1302,6 +1302,25 @@ mod tests {
         hub.handle_text(client, &msg.to_string(), wall);
     }
 
+    /// A publish of an Ee trajectory from `home` along x: `steps` steps of `step_m`, 0.1 s each.
+    fn line_command(home: &umr_core::geometry::Pose, steps: u32, step_m: f64) -> String {
+        let trajectory = EeTrajectoryMsg {
+            header: Header {
+                stamp: Stamp { seconds: 0.0 },
+                frame_id: "world".into(),
+            },
+            points: (0..=steps)
+                .map(|i| EePoint {
+                    time_s: 0.1 * f64::from(i),
+                    pose: umr_core::geometry::Pose::translation(step_m * f64::from(i), 0.0, 0.0)
+                        * *home,
+                })
+                .collect(),
+        };
+        json!({"op": "publish", "topic": topics::EE_TRAJECTORY, "msg": trajectory.to_json()})
+            .to_string()
+    }
+
     #[test]
     fn with_sim_time_the_watchdog_and_the_motion_follow_the_simulators_clock() {
         let mut hub = Hub::new(ServerConfig {
@@ -1333,22 +1352,7 @@ mod tests {
         publish_state(&mut hub, wall0);
         arm(&mut hub, app, wall0);
         beat(&mut hub, app, wall0);
-        let trajectory = EeTrajectoryMsg {
-            header: Header {
-                stamp: Stamp { seconds: 0.0 },
-                frame_id: "world".into(),
-            },
-            points: (0..=10)
-                .map(|i| EePoint {
-                    time_s: 0.1 * f64::from(i),
-                    pose: umr_core::geometry::Pose::translation(0.002 * f64::from(i), 0.0, 0.0)
-                        * home,
-                })
-                .collect(),
-        };
-        let command =
-            json!({"op": "publish", "topic": topics::EE_TRAJECTORY, "msg": trajectory.to_json()})
-                .to_string();
+        let command = line_command(&home, 10, 0.002);
         hub.handle_text(app, &command, wall0);
         assert!(
             texts(&app_box).iter().any(|m| m.contains("no /clock")),
@@ -1425,22 +1429,7 @@ mod tests {
         hub.handle_text(robot, &state, wall0);
         arm(&mut hub, app, wall0);
         beat(&mut hub, app, wall0);
-        let trajectory = EeTrajectoryMsg {
-            header: Header {
-                stamp: Stamp { seconds: 0.0 },
-                frame_id: "world".into(),
-            },
-            points: (0..=20)
-                .map(|i| EePoint {
-                    time_s: 0.1 * f64::from(i),
-                    pose: umr_core::geometry::Pose::translation(0.001 * f64::from(i), 0.0, 0.0)
-                        * home,
-                })
-                .collect(),
-        };
-        let command =
-            json!({"op": "publish", "topic": topics::EE_TRAJECTORY, "msg": trajectory.to_json()})
-                .to_string();
+        let command = line_command(&home, 20, 0.001);
         hub.handle_text(app, &command, wall0);
         assert_eq!(hub.stats().admitted, 1, "{:?}", texts(&app_box));
         // The driver beats every 50 ms of wall time; the simulator's clock messages stall for
