@@ -25,13 +25,21 @@ import math
 import sys
 
 
-def offset_cm(episode):
-    """The carried object's start offset from the table's centre (max of |x|, |y|), cm."""
+def start_xy(episode):
+    """The carried object's start (x, y) in metres, from `objects_start_m`; None if absent."""
     starts = episode.get("objects_start_m")
     if not isinstance(starts, list) or not starts or not isinstance(starts[0], list):
         return None
-    x, y = starts[0][0], starts[0][1]
-    return 100.0 * max(abs(x), abs(y))
+    xy = starts[0][:2]
+    if len(xy) < 2 or not all(isinstance(v, (int, float)) for v in xy):
+        return None
+    return xy
+
+
+def offset_cm(episode):
+    """The carried object's start offset from the table's centre (max of |x|, |y|), cm."""
+    xy = start_xy(episode)
+    return None if xy is None else 100.0 * max(abs(xy[0]), abs(xy[1]))
 
 
 def band_of(offset, edges):
@@ -102,14 +110,9 @@ def reach_slopes(episodes):
     or no spread of the starts."""
     pairs = []
     for e in episodes:
-        starts = e.get("objects_start_m")
         progress = e.get("progress")
-        if not (isinstance(progress, dict) and closed_at(progress)):
-            continue
-        if not (isinstance(starts, list) and starts and isinstance(starts[0], list)):
-            continue
-        start = starts[0][:2]
-        if len(start) < 2 or not all(isinstance(v, (int, float)) for v in start):
+        start = start_xy(e)
+        if start is None or not (isinstance(progress, dict) and closed_at(progress)):
             continue
         pairs.append((start, [start[i] + progress["closed_at_m"][i] for i in range(2)]))
     if len(pairs) < 3:
