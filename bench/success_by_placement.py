@@ -14,7 +14,9 @@ closing command, `closed_at_m`; the simulator's `progress`). Then, per report, h
 follows the object: over the episodes that closed the gripper, the least-squares slope of where
 the grip site was at the first closing (the object's start plus `closed_at_m`, so an object pushed
 before the closing counts as a miss) against where the object started, per horizontal axis (1:
-the hand goes where the object is; 0: to the same place whatever the placement). Standard
+the hand goes where the object is; 0: to the same place whatever the placement). For a task
+whose object goes onto a target (`over_target_m` in the progress: Stack-on-target), how many
+episodes carried it above the target's top and how close to the target's centre. Standard
 library only. An episode without
 `objects_start_m` (a report from before the drive kept it) is counted under "unknown".
 """
@@ -129,6 +131,21 @@ def reach_slopes(episodes):
     return len(pairs), slopes[0], slopes[1]
 
 
+def over_target(episodes):
+    """For a task with a target (`progress.over_target_m`, A onto B): (episodes reporting it,
+    episodes whose carried object was ever above the target's top, the median of their least
+    horizontal distance from the target's centre in cm); None when no episode reports it."""
+    progress = [e["progress"] for e in episodes if isinstance(e.get("progress"), dict)]
+    reporting = [p for p in progress if "over_target_m" in p]
+    if not reporting:
+        return None
+    over = sorted(
+        p["over_target_m"] for p in reporting if isinstance(p["over_target_m"], (int, float))
+    )
+    median_cm = 100 * over[len(over) // 2] if over else None
+    return len(reporting), len(over), median_cm
+
+
 def main(argv):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("reports", nargs="+")
@@ -165,6 +182,14 @@ def main(argv):
             print(f"Where the gripper first closed against where the object started, over the "
                   f"{count} episodes that closed it: slope {x:.2f} in x, {y:.2f} in y (1: the "
                   f"reach follows the object; 0: the same place whatever the placement).")
+            print()
+        over = over_target(report.get("episodes", []))
+        if over is not None:
+            reporting, carried, median_cm = over
+            closest = "" if median_cm is None else (
+                f"; the least horizontal distance of its centre from the target's, median "
+                f"{median_cm:.1f} cm")
+            print(f"Carried above the target's top: {carried} of {reporting} episodes{closest}.")
             print()
     return 0
 

@@ -239,6 +239,36 @@ fn the_placement_table_says_how_far_the_reach_follows_the_object() {
         text.contains("| 6-10 cm | 3 | 1 | 1 | 3.0 | 1, 4.0 cm |"),
         "{text}"
     );
+    assert!(
+        !text.contains("above the target"),
+        "Lift has no target: {text}"
+    );
+}
+
+#[test]
+#[ignore = "needs the test venv's Python: scripts/check.sh runs it"]
+fn the_placement_table_says_how_close_to_the_target_the_object_was_carried() {
+    // Stack-on-target: carried above B's top at 0.4, 6 and 3 cm from its centre at the least
+    // (median 3 cm); one grasped but never lifted that high; one never grasped.
+    let episode = |over_target_m: Value, grasped: bool| {
+        json!({"succeeded": false, "objects_start_m": [[0.02, 0.0, 0.82], [-0.05, 0.03, 0.82]],
+               "progress": {"closest_m": 0.001, "grasped": grasped, "over_target_m": over_target_m}})
+    };
+    let report = json!({"model": "m", "episodes": [
+        episode(json!(0.004), true),
+        episode(json!(0.06), true),
+        episode(json!(0.03), true),
+        episode(json!(null), true),
+        episode(json!(null), false),
+    ]});
+    let text = placement_table(&report);
+    assert!(
+        text.contains(
+            "Carried above the target's top: 3 of 5 episodes; the least horizontal distance of \
+             its centre from the target's, median 3.0 cm."
+        ),
+        "{text}"
+    );
 }
 
 #[test]

@@ -121,7 +121,9 @@ impl EpisodeRun {
 }
 
 /// `progress`'s fields as words: "closest 1.2 cm, first closed 1.5 cm beside it, grasped, rose
-/// 5.0 cm" (what is there; the closing's offset is horizontal, from the object's centre).
+/// 5.0 cm, carried above the target to 0.4 cm of its centre" (what is there; the closing's
+/// offset is horizontal, from the object's centre; the target's distance too, over the steps
+/// the object was above the target's top).
 fn progress_text(progress: &Value) -> Option<String> {
     let mut parts = Vec::new();
     if let Some(m) = progress.get("closest_m").and_then(Value::as_f64) {
@@ -141,6 +143,16 @@ fn progress_text(progress: &Value) -> Option<String> {
     }
     if let Some(m) = progress.get("lifted_m").and_then(Value::as_f64) {
         parts.push(format!("rose {:.1} cm", m * 100.0));
+    }
+    if let Some(over_target) = progress.get("over_target_m") {
+        if over_target.is_null() {
+            parts.push("never above the target".to_owned());
+        } else if let Some(m) = over_target.as_f64() {
+            parts.push(format!(
+                "carried above the target to {:.1} cm of its centre",
+                m * 100.0
+            ));
+        }
     }
     (!parts.is_empty()).then(|| parts.join(", "))
 }
@@ -489,6 +501,17 @@ mod tests {
             Some("closest 20.0 cm, never grasped")
         );
         assert_eq!(progress_text(&json!({"other": 1})), None);
+        // A task with a target (Stack-on-target) says whether and how near it was carried.
+        let placed = json!({"grasped": true, "over_target_m": 0.004});
+        assert_eq!(
+            progress_text(&placed).as_deref(),
+            Some("grasped, carried above the target to 0.4 cm of its centre")
+        );
+        let short = json!({"grasped": true, "over_target_m": null});
+        assert_eq!(
+            progress_text(&short).as_deref(),
+            Some("grasped, never above the target")
+        );
         let run = |progress| EpisodeRun {
             progress,
             ..EpisodeRun::default()

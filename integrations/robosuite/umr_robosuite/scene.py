@@ -26,8 +26,11 @@
   to the object's centre, whether the fingers ever grasped it (robosuite's own check: both finger
   pads touching it) and the most it rose above its start; and where the gripper first closed
   (``closed_at_m``: the grip site minus the object's centre, world frame, at the first control
-  step whose command closes it; ``None`` until then). A failed episode's progress tells a
-  policy that never reached the object from one that closed beside it, or dropped it.
+  step whose command closes it; ``None`` until then). For a task with a target (``stackon``:
+  A onto B) also ``over_target_m``: the least horizontal distance of the carried object's centre
+  from the target's over the steps in which its bottom was above the target's top (``None``
+  until it first was). A failed episode's progress tells a policy that never reached the object
+  from one that closed beside it, dropped it, or carried it but not over the target.
 """
 
 import numpy as np
@@ -61,6 +64,8 @@ TASKS = {
         "objects": ["cubeA", "cubeB"],
         "instruction": "pick up the red cube and place it on the green cube",
         "half_range_m": 0.08,
+        # The carried object goes onto this one (an index into "objects").
+        "target": 1,
     },
 }
 
@@ -216,6 +221,8 @@ class Scene:
             "lifted_m": 0.0,
             "closed_at_m": None,
         }
+        if "target" in self.spec:
+            self.progress["over_target_m"] = None
         self._track_progress()
         return self.obs
 
@@ -235,6 +242,14 @@ class Scene:
         progress["lifted_m"] = max(
             progress["lifted_m"], float(carried[2] - self.start_positions[0][2])
         )
+        target = self.spec.get("target")
+        if target is not None:
+            on = self.object_pose(target)[:3, 3]
+            carried_bottom_z = carried[2] - self.object_half_size_m(0)
+            if carried_bottom_z > on[2] + self.object_half_size_m(target):
+                apart_m = float(np.linalg.norm(carried[:2] - on[:2]))
+                best = progress["over_target_m"]
+                progress["over_target_m"] = apart_m if best is None else min(best, apart_m)
 
     def _move_objects(self, object_moves):
         sim = self.env.sim
