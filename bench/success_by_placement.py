@@ -16,8 +16,13 @@ the grip site was at the first closing (the object's start plus `closed_at_m`, s
 before the closing counts as a miss) against where the object started, per horizontal axis (1:
 the hand goes where the object is; 0: to the same place whatever the placement). For a task
 whose object goes onto a target (`over_target_m` in the progress: Stack-on-target), how many
-episodes carried it above the target's top and how close to the target's centre. Standard
-library only. An episode without
+episodes carried it above the target's top and how close to the target's centre, and where the
+object was last let go (`released_at_m`: its centre minus the target's at the latest opening of
+the gripper while it held the object): the median horizontal offset from the target's centre, the mean offset per axis, and the
+least-squares slopes of the release point (the target's start plus the offset) per axis against
+the target's start (1: the carry goes to the target wherever it is; 0: it ignores the target) and
+against the carried object's own start (1: it is put down at a fixed offset from where it was
+picked up). Standard library only. An episode without
 `objects_start_m` (a report from before the drive kept it) is counted under "unknown".
 """
 
@@ -27,12 +32,13 @@ import math
 import sys
 
 
-def start_xy(episode):
-    """The carried object's start (x, y) in metres, from `objects_start_m`; None if absent."""
+def start_xy(episode, index=0):
+    """The start (x, y) in metres of the task's object `index` (0: the carried one), from
+    `objects_start_m`; None if absent."""
     starts = episode.get("objects_start_m")
-    if not isinstance(starts, list) or not starts or not isinstance(starts[0], list):
+    if not isinstance(starts, list) or len(starts) <= index or not isinstance(starts[index], list):
         return None
-    xy = starts[0][:2]
+    xy = starts[index][:2]
     if len(xy) < 2 or not all(isinstance(v, (int, float)) for v in xy):
         return None
     return xy
@@ -106,6 +112,24 @@ def summary(episodes):
     }
 
 
+def slopes_of(pairs):
+    """(pairs, slope x, slope y) of least-squares lines, with an intercept, through
+    (start, reached) pairs of (x, y) points; None with fewer than 3 pairs or no spread."""
+    if len(pairs) < 3:
+        return None
+    slopes = []
+    for axis in range(2):
+        xs = [p[0][axis] for p in pairs]
+        hs = [p[1][axis] for p in pairs]
+        mean_x, mean_h = sum(xs) / len(xs), sum(hs) / len(hs)
+        var = sum((x - mean_x) ** 2 for x in xs)
+        # Starts that differ by rounding only (under 0.01 mm apart) have no spread.
+        if var <= 1e-10 * len(xs):
+            return None
+        slopes.append(sum((x - mean_x) * (h - mean_h) for x, h in zip(xs, hs)) / var)
+    return len(pairs), slopes[0], slopes[1]
+
+
 def reach_slopes(episodes):
     """(episodes, slope x, slope y) of the grip site's position at the first closing against the
     object's start position (least squares with an intercept); None with fewer than 3 episodes
@@ -117,18 +141,43 @@ def reach_slopes(episodes):
         if start is None or not (isinstance(progress, dict) and closed_at(progress)):
             continue
         pairs.append((start, [start[i] + progress["closed_at_m"][i] for i in range(2)]))
-    if len(pairs) < 3:
+    return slopes_of(pairs)
+
+
+def released_at(progress):
+    """`released_at_m` as a horizontal (dx, dy) in metres, or None."""
+    offset = progress.get("released_at_m")
+    if not isinstance(offset, list) or len(offset) < 2:
         return None
-    slopes = []
-    for axis in range(2):
-        xs = [p[0][axis] for p in pairs]
-        hs = [p[1][axis] for p in pairs]
-        mean_x, mean_h = sum(xs) / len(xs), sum(hs) / len(hs)
-        var = sum((x - mean_x) ** 2 for x in xs)
-        if var <= 0.0:
-            return None
-        slopes.append(sum((x - mean_x) * (h - mean_h) for x, h in zip(xs, hs)) / var)
-    return len(pairs), slopes[0], slopes[1]
+    if not all(isinstance(v, (int, float)) for v in offset[:2]):
+        return None
+    return offset[0], offset[1]
+
+
+def releases(episodes):
+    """For a task with a target: (episodes that let the object go after a grasp, median
+    horizontal offset of the object's centre from the target's in cm, mean offset (x, y) in cm,
+    the release point's slopes against the target's start and against the carried object's
+    start, each as `slopes_of` gives them or None); None when no episode let go."""
+    offsets, pairs, own = [], [], []
+    for e in episodes:
+        progress = e.get("progress")
+        offset = released_at(progress) if isinstance(progress, dict) else None
+        if offset is None:
+            continue
+        offsets.append(offset)
+        target = start_xy(e, 1)
+        if target is not None:
+            released = [target[i] + offset[i] for i in range(2)]
+            pairs.append((target, released))
+            carried = start_xy(e)
+            if carried is not None:
+                own.append((carried, released))
+    if not offsets:
+        return None
+    apart = sorted(math.hypot(dx, dy) for dx, dy in offsets)
+    mean = [100 * sum(o[i] for o in offsets) / len(offsets) for i in range(2)]
+    return len(offsets), 100 * apart[len(apart) // 2], mean, slopes_of(pairs), slopes_of(own)
 
 
 def over_target(episodes):
@@ -190,6 +239,22 @@ def main(argv):
                 f"; the least horizontal distance of its centre from the target's, median "
                 f"{median_cm:.1f} cm")
             print(f"Carried above the target's top: {carried} of {reporting} episodes{closest}.")
+            print()
+        let_go = releases(report.get("episodes", []))
+        if let_go is not None:
+            count, median_cm, mean_cm, place, own = let_go
+            slope = lambda s: f"{round(s[1], 2) + 0.0:.2f} in x, {round(s[2], 2) + 0.0:.2f} in y"
+            slope_text = "" if place is None else (
+                f"; the release point against where the target started: slope {slope(place)} "
+                f"over {place[0]} episodes (1: the carry goes to the target; 0: it ignores the "
+                f"target)")
+            if own is not None:
+                slope_text += (
+                    f"; against where the carried object started: {slope(own)} (1: it is put "
+                    f"down at a fixed offset from where it was picked up)")
+            print(f"Let go after a grasp (the last time): {count} episodes; the object's centre a median "
+                  f"{median_cm:.1f} cm from the target's, on average {mean_cm[0]:+.1f} cm in x "
+                  f"and {mean_cm[1]:+.1f} cm in y{slope_text}.")
             print()
     return 0
 

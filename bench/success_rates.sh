@@ -10,7 +10,8 @@
 # site to the object in the episodes that never grasped it, and those that closed the gripper
 # without a grasp with how far beside the object (the simulator's `progress`); then
 # the same per band of the object's start offset, and, for Stack-on-target, how near the
-# target's centre the object was carried (bench/success_by_placement.py).
+# target's centre the object was carried and whether it was let go where the target is
+# (bench/success_by_placement.py).
 #
 # Usage: bench/success_rates.sh [TASK] [extra umr drive flags...]
 # Environment (defaults: the full evaluation, hours on two cores):

@@ -272,6 +272,39 @@ fn the_placement_table_says_how_close_to_the_target_the_object_was_carried() {
 }
 
 #[test]
+#[ignore = "needs the test venv's Python: scripts/check.sh runs it"]
+fn the_placement_table_says_whether_the_carry_goes_to_the_target() {
+    // Three releases with the target at x 0, 8, 0 cm and y 0, 0, 8 cm: the object let go at x
+    // 1, 9, 1 cm (1 cm past the target in x, wherever it was: slope 1) and at y -2 cm whatever
+    // the target's y (slope 0). The carried object started at x 5, 5, 9 cm (against which the
+    // release's x falls: slope -1) and y 0, 4, 8 cm (release y the same: slope 0). A fourth
+    // episode grasped but never let go; a fifth never grasped.
+    let episode = |carried: [f64; 2], target: [f64; 2], released_at: Value, grasped: bool| {
+        json!({"succeeded": false,
+               "objects_start_m": [[carried[0], carried[1], 0.82], [target[0], target[1], 0.82]],
+               "progress": {"closest_m": 0.001, "grasped": grasped, "released_at_m": released_at}})
+    };
+    let report = json!({"model": "m", "episodes": [
+        episode([0.05, 0.0], [0.0, 0.0], json!([0.01, -0.02, 0.05]), true),
+        episode([0.05, 0.04], [0.08, 0.0], json!([0.01, -0.02, 0.05]), true),
+        episode([0.09, 0.08], [0.0, 0.08], json!([0.01, -0.10, 0.05]), true),
+        episode([0.05, 0.05], [0.0, 0.0], json!(null), true),
+        episode([0.05, 0.05], [0.0, 0.0], json!(null), false),
+    ]});
+    let text = placement_table(&report);
+    assert!(
+        text.contains(
+            "Let go after a grasp (the last time): 3 episodes; the object's centre a median \
+             2.2 cm from the target's, on average +1.0 cm in x and -4.7 cm in y; the release \
+             point against where the target started: slope 1.00 in x, 0.00 in y over 3 \
+             episodes (1: the carry goes to the target; 0: it ignores the target); against \
+             where the carried object started: -1.00 in x, 0.00 in y"
+        ),
+        "{text}"
+    );
+}
+
+#[test]
 fn the_policy_drives_the_robot_from_its_view_chunk_by_chunk() {
     let episode = read_npz_file(&sample_path()).unwrap();
     let pose = episode.world_from_ee()[0];

@@ -121,9 +121,10 @@ impl EpisodeRun {
 }
 
 /// `progress`'s fields as words: "closest 1.2 cm, first closed 1.5 cm beside it, grasped, rose
-/// 5.0 cm, carried above the target to 0.4 cm of its centre" (what is there; the closing's
-/// offset is horizontal, from the object's centre; the target's distance too, over the steps
-/// the object was above the target's top).
+/// 5.0 cm, carried above the target to 0.4 cm of its centre, let go 0.3 cm from it" (what is
+/// there; the closing's offset is horizontal, from the object's centre; the target's distance
+/// too, over the steps the object was above the target's top; the release's, the object's
+/// centre from the target's at the latest let-go).
 fn progress_text(progress: &Value) -> Option<String> {
     let mut parts = Vec::new();
     if let Some(m) = progress.get("closest_m").and_then(Value::as_f64) {
@@ -153,6 +154,14 @@ fn progress_text(progress: &Value) -> Option<String> {
                 m * 100.0
             ));
         }
+    }
+    if let Some(offset_m) = progress.get("released_at_m").and_then(Value::as_array)
+        && let [Some(x_m), Some(y_m)] = [0, 1].map(|i| offset_m.get(i).and_then(Value::as_f64))
+    {
+        parts.push(format!(
+            "let go {:.1} cm from the target's centre",
+            x_m.hypot(y_m) * 100.0
+        ));
     }
     (!parts.is_empty()).then(|| parts.join(", "))
 }
@@ -507,7 +516,16 @@ mod tests {
             progress_text(&placed).as_deref(),
             Some("grasped, carried above the target to 0.4 cm of its centre")
         );
-        let short = json!({"grasped": true, "over_target_m": null});
+        let released = json!({"grasped": true, "over_target_m": 0.004,
+                              "released_at_m": [0.003, -0.004, 0.05]});
+        assert_eq!(
+            progress_text(&released).as_deref(),
+            Some(
+                "grasped, carried above the target to 0.4 cm of its centre, let go 0.5 cm from \
+                 the target's centre"
+            )
+        );
+        let short = json!({"grasped": true, "over_target_m": null, "released_at_m": null});
         assert_eq!(
             progress_text(&short).as_deref(),
             Some("grasped, never above the target")

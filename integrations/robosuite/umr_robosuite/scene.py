@@ -29,8 +29,12 @@
   step whose command closes it; ``None`` until then). For a task with a target (``stackon``:
   A onto B) also ``over_target_m``: the least horizontal distance of the carried object's centre
   from the target's over the steps in which its bottom was above the target's top (``None``
-  until it first was). A failed episode's progress tells a policy that never reached the object
-  from one that closed beside it, dropped it, or carried it but not over the target.
+  until it first was) and ``released_at_m``: the carried object's centre minus the target's
+  centre (world frame) at the latest let-go, a control step whose command opens the gripper
+  after a step whose command closed it while the fingers held the object (``None`` until the
+  first), so where a policy last let go, after any re-grasps, can be set against where the
+  target is. A failed episode's progress tells a policy that never reached the
+  object from one that closed beside it, dropped it, or carried it but not over the target.
 """
 
 import numpy as np
@@ -125,6 +129,8 @@ class Scene:
         self.steps = 0
         self.reward = 0.0
         self.progress = None
+        # Whether the last step commanded the gripper closed with the object held.
+        self._holding = False
         self._geom_labels = None
 
     # --- state -------------------------------------------------------------------------
@@ -180,6 +186,7 @@ class Scene:
         if half_range_m < 0 or half_range_m > 0.25:
             raise SceneError(f"half_range_m {half_range_m} is outside 0 ... 0.25 m")
         self.progress = None
+        self._holding = False
         np.random.seed(seed % 2**32)
         self.env.reset()
         rng = np.random.default_rng(seed)
@@ -223,22 +230,23 @@ class Scene:
         }
         if "target" in self.spec:
             self.progress["over_target_m"] = None
+            self.progress["released_at_m"] = None
         self._track_progress()
         return self.obs
 
     def _track_progress(self):
-        """Fold this step into ``progress`` (see the module docs)."""
+        """Fold this step into ``progress`` (see the module docs); whether the fingers hold
+        the carried object now."""
         if self.progress is None:
-            return
+            return False
         carried = self.object_pose(0)[:3, 3]
         grip = np.asarray(self.obs["robot0_eef_pos"], dtype=float)
         env = self.env
         obj = getattr(env, self.spec["objects"][0])
         progress = self.progress
         progress["closest_m"] = min(progress["closest_m"], float(np.linalg.norm(grip - carried)))
-        progress["grasped"] = progress["grasped"] or bool(
-            env._check_grasp(gripper=env.robots[0].gripper, object_geoms=obj)
-        )
+        held = bool(env._check_grasp(gripper=env.robots[0].gripper, object_geoms=obj))
+        progress["grasped"] = progress["grasped"] or held
         progress["lifted_m"] = max(
             progress["lifted_m"], float(carried[2] - self.start_positions[0][2])
         )
@@ -250,6 +258,7 @@ class Scene:
                 apart_m = float(np.linalg.norm(carried[:2] - on[:2]))
                 best = progress["over_target_m"]
                 progress["over_target_m"] = apart_m if best is None else min(best, apart_m)
+        return held
 
     def _move_objects(self, object_moves):
         sim = self.env.sim
@@ -303,11 +312,18 @@ class Scene:
             grip_m = np.asarray(self.obs["robot0_eef_pos"], dtype=float)
             offset_m = grip_m - self.object_pose(0)[:3, 3]
             self.progress["closed_at_m"] = [float(v) for v in offset_m]
+        target_index = self.spec.get("target")
+        if grip <= 0.0 and target_index is not None and self._holding:
+            offset_m = self.object_pose(0)[:3, 3] - self.object_pose(target_index)[:3, 3]
+            self.progress["released_at_m"] = [float(v) for v in offset_m]
         action = np.concatenate([target[:3, 3], rotvec, [grip]])
         self.obs, reward, _, _ = self.env.step(action)
         self.reward = float(reward)
         self.steps += 1
-        self._track_progress()
+        held = self._track_progress()
+        # Whether this step commanded the gripper closed with the fingers holding the object:
+        # the next opening command is a let-go.
+        self._holding = grip > 0.0 and held
         return self.obs
 
     # --- the camera --------------------------------------------------------------------
