@@ -18,11 +18,11 @@ the hand goes where the object is; 0: to the same place whatever the placement).
 whose object goes onto a target (`over_target_m` in the progress: Stack-on-target), how many
 episodes carried it above the target's top and how close to the target's centre, and where the
 object was last let go (`released_at_m`: its centre minus the target's at the latest opening of
-the gripper while it held the object): the median horizontal offset from the target's centre, the mean offset per axis, and the
-least-squares slopes of the release point (the target's start plus the offset) per axis against
-the target's start (1: the carry goes to the target wherever it is; 0: it ignores the target) and
-against the carried object's own start (1: it is put down at a fixed offset from where it was
-picked up). Standard library only. An episode without
+the gripper while it held the object): the median horizontal offset from the target's centre,
+the mean offset per axis, and the least-squares slopes of the release point (the target's start
+plus the offset) per axis against the target's start (1: the carry goes to the target wherever
+it is; 0: it ignores the target) and against the carried object's own start (1: it is put down
+at a fixed offset from where it was picked up). Standard library only. An episode without
 `objects_start_m` (a report from before the drive kept it) is counted under "unknown".
 """
 
@@ -252,9 +252,9 @@ def main(argv):
                 slope_text += (
                     f"; against where the carried object started: {slope(own)} (1: it is put "
                     f"down at a fixed offset from where it was picked up)")
-            print(f"Let go after a grasp (the last time): {count} episodes; the object's centre a median "
-                  f"{median_cm:.1f} cm from the target's, on average {mean_cm[0]:+.1f} cm in x "
-                  f"and {mean_cm[1]:+.1f} cm in y{slope_text}.")
+            print(f"Let go after a grasp (the last time): {count} episodes; the object's "
+                  f"centre a median {median_cm:.1f} cm from the target's, on average "
+                  f"{mean_cm[0]:+.1f} cm in x and {mean_cm[1]:+.1f} cm in y{slope_text}.")
             print()
     return 0
 

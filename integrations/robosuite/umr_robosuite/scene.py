@@ -33,8 +33,8 @@
   centre (world frame) at the latest let-go, a control step whose command opens the gripper
   after a step whose command closed it while the fingers held the object (``None`` until the
   first), so where a policy last let go, after any re-grasps, can be set against where the
-  target is. A failed episode's progress tells a policy that never reached the
-  object from one that closed beside it, dropped it, or carried it but not over the target.
+  target is. A failed episode's progress tells a policy that never reached the object from one
+  that closed beside it, dropped it, or carried it but not over the target.
 """
 
 import numpy as np
