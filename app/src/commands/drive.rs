@@ -121,10 +121,10 @@ impl EpisodeRun {
 }
 
 /// `progress`'s fields as words: "closest 1.2 cm, first closed 1.5 cm beside it, grasped, rose
-/// 5.0 cm, carried above the target to 0.4 cm of its centre, let go 0.3 cm from it" (what is
-/// there; the closing's offset is horizontal, from the object's centre; the target's distance
-/// too, over the steps the object was above the target's top; the release's, the object's
-/// centre from the target's at the latest let-go).
+/// 5.0 cm, carried above the target to 0.4 cm of its centre, let go 0.3 cm from the target's
+/// centre" (what is there; the closing's offset is horizontal, from the object's centre; the
+/// target's distance too, over the steps the object was above the target's top; the release's,
+/// the object's centre from the target's at the latest let-go).
 fn progress_text(progress: &Value) -> Option<String> {
     let mut parts = Vec::new();
     if let Some(m) = progress.get("closest_m").and_then(Value::as_f64) {
