@@ -16,6 +16,7 @@
 # Usage: bench/success_rates.sh [TASK] [extra umr drive flags...]
 # Environment (defaults: the full evaluation, hours on two cores):
 #   DEMOS="3 10"  DES=10  STEPS=6000  BATCH=8  EPISODES=50  HALF_RANGE_M=0.1  MAX_CHUNKS=12
+#   TRAIN_FLAGS (extra `umr train` flags, e.g. "--target-from-start"; recorded in the table),
 #   UMR_BIN (target/release/umr, built if missing), PORT (9399),
 #   OUT (target/bench/success_rates/TASK), RETRAIN=0 (keep models already trained in OUT).
 # The policies are trained first, with no simulator running, then driven one after another.
@@ -30,6 +31,7 @@ batch="${BATCH:-8}"
 episodes="${EPISODES:-50}"
 half_range_m="${HALF_RANGE_M:-0.1}"
 max_chunks="${MAX_CHUNKS:-12}"
+read -r -a train_flags <<< "${TRAIN_FLAGS:-}"
 bin="${UMR_BIN:-target/release/umr}"
 port="${PORT:-9399}"
 out="${OUT:-target/bench/success_rates/$task}"
@@ -57,7 +59,7 @@ for n in $demos_list; do
         if [ -e "$model/model.safetensors" ] && [ "${RETRAIN:-1}" = 0 ]; then continue; fi
         train_started=$(date +%s)
         "$bin" train "${files[@]:0:$n}" --out "$model" --steps "$steps" --batch "$batch" \
-            --des "$d" --seed 0 --force >&2
+            --des "$d" --seed 0 "${train_flags[@]}" --force >&2
         train_s[$n,$d]=$(( $(date +%s) - train_started ))
     done
 done
@@ -106,7 +108,8 @@ done
 wall_s=$(( $(date +%s) - started ))
 {
     echo "$task, objects within ±$half_range_m m; $episodes episodes (seeds 5000 ..), up to" \
-        "$max_chunks chunks each; trained $steps steps × batch $batch, seed 0;" \
+        "$max_chunks chunks each; trained $steps steps × batch $batch, seed 0," \
+        "train flags: ${TRAIN_FLAGS:-none};" \
         "drive flags: ${*:-none}. $(date -u +%Y-%m-%d), wall time $wall_s s."
     echo
     echo "| demos | DES per demo | succeeded | rate | grasped | closest approach when never grasped, median (cm) | closed without a grasp: episodes, median offset at closing | episodes ended by a refusal or a link stop | latency p50 / p99 (ms) | training (s) |"

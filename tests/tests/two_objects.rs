@@ -1,5 +1,6 @@
-//! Two-object scenes: the segmentation teacher and DES when a second cube stands on the table,
-//! as an untouched distractor or as the target a carried cube is placed on. On the robosuite
+//! Two-object scenes: the segmentation teacher, the policy's labels with the place target from
+//! the first frame (`umr train --target-from-start`) and DES when a second cube stands on the
+//! table, as an untouched distractor or as the target a carried cube is placed on. On the robosuite
 //! Stack demonstrations kept in the repository (`tests/data/`; with `UMR_STACK_DATA`, the
 //! full-size shared ones, `bench/two_objects.sh`) and on synthetic scenes of the same kinds
 //! (a place on the other cube; a carried cube passing near, and far from, an untouched one).
@@ -15,6 +16,7 @@ use umr_core::episode::npy::{ArrayData, NpyArray};
 use umr_core::episode::truth::Truth;
 use umr_core::episode::{Episode, Layer};
 use umr_core::geometry::Pose;
+use umr_core::policy::place_target::with_place_targets;
 use umr_core::segmentation::evaluation::target_from_frame;
 use umr_core::segmentation::{LabelRoles, TeacherConfig, evaluate, segment};
 use umr_tests::scenes;
@@ -155,6 +157,7 @@ fn check_segmentation(case: &Case) {
             assert!(fpr <= 0.02, "{name} {phase}: {p:?}");
         }
     }
+    check_target_from_start(case, &foreground, target_from);
     let pooled = scores.phase("pooled").unwrap();
     if case.place_on_second {
         assert!(pooled.target_recall.unwrap() >= 0.85, "{name}: {pooled:?}");
@@ -162,6 +165,51 @@ fn check_segmentation(case: &Case) {
     } else {
         assert!(pooled.untouched_points > 0, "{name}: {pooled:?}");
     }
+}
+
+/// `umr train --target-from-start`'s labels: the place target is foreground before the place
+/// too (where the teacher leaves it out), an untouched cube is not, the background gains
+/// hardly anything (the strip of table along the target's base; the teacher's own bound of 2 %),
+/// and from the place on every value is the teacher's.
+fn check_target_from_start(case: &Case, foreground: &[f32], target_from: usize) {
+    let episode = &case.episode;
+    let n = episode.points_per_frame();
+    let widened = with_place_targets(episode, foreground, TeacherConfig::default().place_radius_m);
+    let (mut second, mut second_marked, mut rest, mut rest_added) = (0, 0, 0, 0);
+    for (i, (&q, &label)) in widened.iter().zip(&case.labels).enumerate() {
+        let added = usize::from(q >= 0.5 && foreground[i] < 0.5);
+        if i / n >= target_from {
+            assert_eq!(
+                q.to_bits(),
+                foreground[i].to_bits(),
+                "{}: point {i}",
+                case.name
+            );
+        } else if label == SECOND {
+            second += 1;
+            second_marked += usize::from(q >= 0.5);
+        } else if label != CARRIED && !case.robot.contains(&label) {
+            rest += 1;
+            rest_added += added;
+        }
+    }
+    let name = &case.name;
+    println!(
+        "{name}: target from start: second cube {second_marked}/{second}, rest {rest_added}/{rest}"
+    );
+    if case.place_on_second {
+        assert!(
+            second_marked * 4 >= second * 3,
+            "{name}: {second_marked}/{second}"
+        );
+    } else {
+        // As the teacher's bound on an untouched object.
+        assert!(
+            second_marked * 50 <= second,
+            "{name}: untouched {second_marked}/{second}"
+        );
+    }
+    assert!(rest_added * 50 <= rest, "{name}: {rest_added}/{rest}");
 }
 
 #[test]

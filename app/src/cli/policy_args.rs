@@ -81,6 +81,11 @@ pub struct TrainArgs {
     /// + 1) variants with --des N).
     #[arg(long)]
     pub source_share: Option<f64>,
+    /// Mark every place target (the object a carry is put on) as foreground from the first
+    /// frame, not only from the start of the place as the teacher does: `PriorSeg` learns to
+    /// see the target, and fine tokens cover it while the policy reaches and carries.
+    #[arg(long)]
+    pub target_from_start: bool,
     /// Cache the segmentation teacher's foregrounds here (default: `$UMR_CACHE_DIR/teacher`,
     /// `$XDG_CACHE_HOME/umr/teacher` or `~/.cache/umr/teacher`).
     #[arg(long, conflicts_with = "no_teacher_cache")]
@@ -152,6 +157,7 @@ impl TryFrom<TrainArgs> for TrainOptions {
             },
             des: args.des,
             source_share: args.source_share,
+            target_from_start: args.target_from_start,
             learning_rate: args.learning_rate,
             teacher_cache: teacher_cache(args.teacher_cache, args.no_teacher_cache),
             force: args.force,

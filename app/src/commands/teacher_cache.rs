@@ -58,6 +58,12 @@ pub struct TeacherCache {
 }
 
 impl TeacherCache {
+    /// The place window's radius of the teacher settings (the one definition of "the place").
+    #[must_use]
+    pub fn place_radius_m(&self) -> f64 {
+        self.config.place_radius_m
+    }
+
     /// A cache in `dir` (`None`: always run the teacher) for the default teacher settings.
     #[must_use]
     pub fn new(dir: Option<PathBuf>) -> Self {

@@ -17,13 +17,14 @@ use std::time::Instant;
 use umr_core::des::{Des, DesConfig, DesError};
 use umr_core::episode::layer_names::FOREGROUND;
 use umr_core::episode::npy::{ArrayData, NpyArray};
-use umr_core::episode::{Layer, read_npz_file};
+use umr_core::episode::{Episode, Layer, read_npz_file};
 use umr_core::error::{EpisodeError, InFile};
 use umr_core::fs::write_atomic;
 use umr_core::policy::batch_draw::BatchDraw;
 use umr_core::policy::checkpoint::{CONFIG_FILE, CheckpointMeta, WEIGHTS_FILE, save};
 use umr_core::policy::config::PolicyConfig;
 use umr_core::policy::dataset::episode_samples;
+use umr_core::policy::place_target::with_place_targets;
 use umr_core::policy::train::{Losses, Trainer, TrainingConfig, TrainingSample, stream_statistics};
 use umr_core::rng::SplitMix64;
 
@@ -54,6 +55,9 @@ pub struct TrainOptions {
     /// The share of each batch drawn from the source demonstrations' own samples, the rest from
     /// their DES variants (none: in proportion to their numbers; [`BatchDraw`]).
     pub source_share: Option<f64>,
+    /// Mark place targets as foreground from the first frame
+    /// ([`umr_core::policy::place_target`]).
+    pub target_from_start: bool,
     /// Peak learning rate.
     pub learning_rate: f64,
     /// Where the teacher's foregrounds are cached.
@@ -101,9 +105,22 @@ fn load_samples(files: &[PathBuf], options: &TrainOptions) -> Result<Loaded, App
         let mut episode = read_npz_file(file)?;
         let (foreground, source) = options.teacher_cache.foreground(&episode, file)?;
         let seed = options.seed ^ (k as u64) << 32;
+        let labels = |episode: &Episode| {
+            if options.target_from_start {
+                with_place_targets(episode, &foreground, options.teacher_cache.place_radius_m())
+            } else {
+                foreground.clone()
+            }
+        };
         loaded.samples.extend(
-            episode_samples(&episode, &foreground, &options.policy, options.stride, seed)
-                .map_err(in_file)?,
+            episode_samples(
+                &episode,
+                &labels(&episode),
+                &options.policy,
+                options.stride,
+                seed,
+            )
+            .map_err(in_file)?,
         );
         loaded.is_source.resize(loaded.samples.len(), true);
         let (mut made, mut rejected) = (0, 0);
@@ -137,7 +154,7 @@ fn load_samples(files: &[PathBuf], options: &TrainOptions) -> Result<Loaded, App
                 loaded.samples.extend(
                     episode_samples(
                         &variant,
-                        &foreground,
+                        &labels(&variant),
                         &options.policy,
                         options.stride,
                         variant_seed.rotate_left(17),
@@ -240,6 +257,7 @@ pub fn run(
             "des": options.des,
             "des_variants": variants,
             "source_share": options.source_share,
+            "target_from_start": options.target_from_start,
             "samples": samples.len(),
         }),
     };
@@ -288,6 +306,7 @@ pub fn run(
 
 #[cfg(test)]
 mod tests {
+    use std::path::Path;
     use std::sync::atomic::AtomicBool;
 
     use super::{TrainOptions, run};
@@ -297,8 +316,7 @@ mod tests {
 
     #[test]
     fn trains_a_tiny_policy_writes_a_checkpoint_that_infer_loads_and_refuses_to_overwrite_it() {
-        let sample =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/sample_lift.npz");
+        let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/sample_lift.npz");
         let dir = tempfile::tempdir().unwrap();
         let options = TrainOptions {
             inputs: vec![sample.clone()],
@@ -310,6 +328,7 @@ mod tests {
             policy: PolicyConfig::tiny(),
             des: 0,
             source_share: None,
+            target_from_start: false,
             learning_rate: 1e-3,
             teacher_cache: TeacherCache::new(Some(dir.path().join("cache"))),
             force: false,

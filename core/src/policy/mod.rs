@@ -34,6 +34,7 @@ pub mod infer;
 pub mod model;
 pub mod observation;
 pub mod params;
+pub mod place_target;
 pub mod sampling;
 pub mod schedule;
 pub mod trace;
