@@ -8,6 +8,7 @@
 //! `DIR/model.safetensors` + `DIR/config.json` every tenth of the run and at the end, each file
 //! atomically: Ctrl-C stops after the current step and leaves a complete checkpoint.
 
+use std::borrow::Cow;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -105,11 +106,12 @@ fn load_samples(files: &[PathBuf], options: &TrainOptions) -> Result<Loaded, App
         let mut episode = read_npz_file(file)?;
         let (foreground, source) = options.teacher_cache.foreground(&episode, file)?;
         let seed = options.seed ^ (k as u64) << 32;
-        let labels = |episode: &Episode| {
+        let labels = |episode: &Episode| -> Cow<'_, [f32]> {
             if options.target_from_start {
-                with_place_targets(episode, &foreground, options.teacher_cache.place_radius_m())
+                let radius_m = options.teacher_cache.place_radius_m();
+                Cow::Owned(with_place_targets(episode, &foreground, radius_m))
             } else {
-                foreground.clone()
+                Cow::Borrowed(&foreground)
             }
         };
         loaded.samples.extend(

@@ -44,16 +44,19 @@ pub fn with_place_targets(episode: &Episode, foreground: &[f32], place_radius_m:
     if n == 0 || foreground.len() != episode.frames() * n {
         return out;
     }
+    let starts: Vec<usize> = closed_runs(episode.gripper())
+        .iter()
+        .filter_map(|run| place_window(episode.world_from_ee(), run, place_radius_m, run.close))
+        .map(|window| window.start)
+        .collect();
+    if starts.is_empty() {
+        return out;
+    }
     let frames: Vec<&[[f32; 3]]> = (0..episode.frames())
         .map(|t| episode.frame_points(t))
         .collect();
     let radius_m = SPACINGS * frames_spacing_m(&frames);
-    for run in closed_runs(episode.gripper()) {
-        let Some(window) = place_window(episode.world_from_ee(), &run, place_radius_m, run.close)
-        else {
-            continue;
-        };
-        let p = window.start;
+    for p in starts {
         let marked: Vec<[f32; 3]> = frames[p]
             .iter()
             .zip(&foreground[p * n..(p + 1) * n])
