@@ -11,8 +11,9 @@
 //! padded tokens (fewer foreground points than token centres) out of every query's softmax.
 
 use candle_core::{Result, Tensor};
-use candle_nn::{Linear, Module as _};
+use candle_nn::Module as _;
 
+use super::linear::Linear;
 use super::params::Params;
 
 /// The large negative number a masked key's score gets.

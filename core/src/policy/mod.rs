@@ -15,6 +15,8 @@
 //!   padded past the episode's end and masked.
 //! - [`flow_matching`]: flow time, interpolation `x_τ`, the velocity target and Euler steps.
 //! - [`params`]: the trainable tensors, drawn from a seed.
+//! - [`linear`]: dense layers and a layer norm's gain and bias whose gradients are matrix
+//!   products (candle's broadcast gradients were most of a training step).
 //! - [`attention`]: multi-head attention for candle (which has no such layer).
 
 /// candle's error, which the network's functions return.
@@ -31,6 +33,7 @@ pub mod dataset;
 pub mod evaluation;
 pub mod flow_matching;
 pub mod infer;
+pub mod linear;
 pub mod model;
 pub mod observation;
 pub mod params;

@@ -20,9 +20,10 @@
 //!   12,000 steps): attention alone did not carry it to the action tokens.
 
 use candle_core::{D, DType, Device, Result, Tensor};
-use candle_nn::{Linear, Module as _};
+use candle_nn::Module as _;
 
 use super::config::{Activation, PolicyConfig};
+use super::linear::Linear;
 use super::params::Params;
 use super::transformer::{Block, LayerNorm, layer_norm};
 use crate::geometry::action10::ACTION_DIM;

@@ -6,8 +6,8 @@
 use std::collections::HashMap;
 
 use candle_core::{DType, Device, Result, Tensor, Var};
-use candle_nn::Linear;
 
+use super::linear::Linear;
 use super::sampling::Sampler;
 
 /// Named trainable tensors and the generator that initialises them.
@@ -78,7 +78,7 @@ impl Params {
         let bound = 1.0 / (in_dim.max(1) as f64).sqrt();
         let weight = self.uniform(&format!("{name}.weight"), &[out_dim, in_dim], bound)?;
         let bias = self.uniform(&format!("{name}.bias"), &[out_dim], bound)?;
-        Ok(Linear::new(weight, Some(bias)))
+        Ok(Linear::new(weight, bias))
     }
 
     fn add(&mut self, name: &str, tensor: &Tensor) -> Result<Tensor> {

@@ -3,10 +3,11 @@
 //! Expert stack these.
 
 use candle_core::{D, Result, Tensor};
-use candle_nn::{Linear, Module as _};
+use candle_nn::Module as _;
 
 use super::attention::MultiHeadAttention;
 use super::config::Activation;
+use super::linear::{Linear, add_bias, scale_columns};
 use super::params::Params;
 
 /// Layer-norm ε.
@@ -30,10 +31,8 @@ impl LayerNorm {
         let mean = x.mean_keepdim(D::Minus1)?;
         let centred = x.broadcast_sub(&mean)?;
         let variance = centred.sqr()?.mean_keepdim(D::Minus1)?;
-        centred
-            .broadcast_div(&(variance + LAYER_NORM_EPS)?.sqrt()?)?
-            .broadcast_mul(&self.weight)?
-            .broadcast_add(&self.bias)
+        let normalised = centred.broadcast_div(&(variance + LAYER_NORM_EPS)?.sqrt()?)?;
+        add_bias(&scale_columns(&normalised, &self.weight)?, &self.bias)
     }
 }
 
