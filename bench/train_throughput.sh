@@ -35,8 +35,9 @@ for round in $(seq "$rounds"); do
         python3 -c '
 import json, sys
 d = json.load(open(sys.argv[1]))
-print(f"training, {sys.argv[2]} (round {sys.argv[3]}): {d[\"samples_per_s\"]:.2f} samples/s, "
-      f"{d[\"training_s\"]:.1f} s for the steps, {d[\"loading_s\"]:.1f} s loading")
+rate, steps_s, loading_s = d["samples_per_s"], d["training_s"], d["loading_s"]
+print(f"training, {sys.argv[2]} (round {sys.argv[3]}): {rate:.2f} samples/s, "
+      f"{steps_s:.1f} s for the steps, {loading_s:.1f} s loading")
 ' "$work/$which.json" "$which" "$round"
     done
 done
@@ -50,8 +51,9 @@ for round in $(seq "$rounds"); do
         python3 -c '
 import json, sys
 d = json.load(open(sys.argv[1]))
-print(f"inference, {sys.argv[2]} (round {sys.argv[3]}): {d[\"latency_ms\"]:.1f} ms per chunk "
-      f"(median of 15), Euler steps {d[\"stages_ms\"][\"euler_steps\"]:.1f} ms")
+latency_ms, euler_ms = d["latency_ms"], d["stages_ms"]["euler_steps"]
+print(f"inference, {sys.argv[2]} (round {sys.argv[3]}): {latency_ms:.1f} ms per chunk "
+      f"(median of 15), Euler steps {euler_ms:.1f} ms")
 ' "$work/infer_$which.json" "$which" "$round"
     done
     python3 -c '
