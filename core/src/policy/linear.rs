@@ -52,6 +52,22 @@ fn operands<'a>(
     ))
 }
 
+/// `f(x[r, j], row[j])` for every row r of `x` (…, d) and `row` (d); the result has `x`'s shape.
+fn map_rows(
+    op: &str,
+    x: (&CpuStorage, &Layout),
+    row: (&CpuStorage, &Layout),
+    f: impl Fn(f32, f32) -> f32,
+) -> Result<(CpuStorage, Shape)> {
+    let shape = x.1.shape().clone();
+    let (x, row) = operands(op, x, row)?;
+    let mut out = Vec::with_capacity(x.len());
+    for values in x.chunks_exact(row.len()) {
+        out.extend(values.iter().zip(row).map(|(&v, &r)| f(v, r)));
+    }
+    Ok((CpuStorage::F32(out), shape))
+}
+
 /// `Σ_r m[r, :]` of `m` (…, d): `1_Rᵀ M` as a matrix product, (d).
 fn column_sums(m: &Tensor) -> Result<Tensor> {
     let d = m.dim(candle_core::D::Minus1)?;
@@ -75,12 +91,7 @@ impl CustomOp2 for BiasRows {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (x, bias) = operands(self.name(), (s1, l1), (s2, l2))?;
-        let mut out = Vec::with_capacity(x.len());
-        for row in x.chunks_exact(bias.len()) {
-            out.extend(row.iter().zip(bias).map(|(v, b)| v + b));
-        }
-        Ok((CpuStorage::F32(out), l1.shape().clone()))
+        map_rows(self.name(), (s1, l1), (s2, l2), |v, b| v + b)
     }
 
     fn bwd(
@@ -108,12 +119,7 @@ impl CustomOp2 for ScaleColumns {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (x, gain) = operands(self.name(), (s1, l1), (s2, l2))?;
-        let mut out = Vec::with_capacity(x.len());
-        for row in x.chunks_exact(gain.len()) {
-            out.extend(row.iter().zip(gain).map(|(v, g)| v * g));
-        }
-        Ok((CpuStorage::F32(out), l1.shape().clone()))
+        map_rows(self.name(), (s1, l1), (s2, l2), |v, g| v * g)
     }
 
     fn bwd(
@@ -250,7 +256,9 @@ mod tests {
     fn gradients_match_candles_broadcasts() {
         let (x, weight, bias) = inputs();
         let upstream = tensor(
-            &(0..18u8).map(|i| (f32::from(i) * 0.37).sin()).collect::<Vec<_>>(),
+            &(0..18u8)
+                .map(|i| (f32::from(i) * 0.37).sin())
+                .collect::<Vec<_>>(),
             &[2, 3, 3],
         );
         let run = |ours: bool| {
