@@ -72,6 +72,15 @@ pub enum AppError {
     /// A batch run finished with inputs that failed (the summary lists them).
     #[error("{0}")]
     BatchFailed(String),
+    /// `umr drive` ended early after some episodes finished: their report (text or JSON, as
+    /// asked) and why it ended.
+    #[error("{reason}")]
+    DriveEnded {
+        /// The report of the episodes that finished.
+        report: String,
+        /// Why the run ended.
+        reason: String,
+    },
     /// JSON serialisation failed.
     #[error("cannot serialise JSON: {0}")]
     Json(#[from] serde_json::Error),

@@ -101,7 +101,14 @@ fn run(cli: Cli) -> Result<String> {
         }
         Some(Command::Drive(args)) => {
             let stop = umr_app::cli::stop_on_ctrl_c();
-            commands::drive::run(&args.try_into()?, &stop)?
+            match commands::drive::run(&args.try_into()?, &stop) {
+                // The finished episodes' report goes to stdout before the error.
+                Err(AppError::DriveEnded { report, reason }) => {
+                    println!("{report}");
+                    return Err(AppError::RobotLink(reason).into());
+                }
+                report => report?,
+            }
         }
     })
 }

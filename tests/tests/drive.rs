@@ -15,6 +15,7 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use serde_json::{Value, json};
+use umr_app::AppError;
 use umr_app::commands::drive::{self, DriveOptions};
 use umr_app::robot_server::{RobotServer, ServerConfig};
 use umr_core::episode::npz::read_npz_file;
@@ -399,12 +400,30 @@ fn an_episode_the_link_stops_is_recorded_and_the_drive_never_rearms() {
         episodes: Some(4),
         ..options(server.url())
     };
-    let error = drive::run(&four, &stop).unwrap_err().to_string();
+    let error = drive::run(&four, &stop).unwrap_err();
     done.store(true, Ordering::Relaxed);
+    let reason = error.to_string();
     assert!(
-        error.contains("3 episodes in a row were stopped by the link")
-            && error.contains("disarmed"),
-        "{error}"
+        reason.contains("3 episodes in a row were stopped by the link")
+            && reason.contains("disarmed"),
+        "{reason}"
+    );
+    // Giving up does not lose the episodes that finished: their report comes with the reason.
+    let AppError::DriveEnded { report, .. } = error else {
+        panic!("not the report of an early end: {error:?}");
+    };
+    let report: Value = serde_json::from_str(&report).unwrap();
+    let episodes = report["episodes"].as_array().unwrap();
+    assert_eq!(episodes.len(), 3, "{report}");
+    assert!(
+        episodes.iter().all(|e| e["stopped"].is_string()),
+        "{report}"
+    );
+    assert_eq!(report["episodes"][0]["seed"], 3, "{report}");
+    assert_eq!(
+        report["ended_early"].as_str(),
+        Some(reason.as_str()),
+        "{report}"
     );
     assert_eq!(
         robot.join().unwrap().len(),

@@ -17,7 +17,9 @@
 //! the next episode, so one stop does not lose a long evaluation; the drive arms once, at the
 //! start, and never again, so after an e-stop every later chunk is refused. After
 //! [`MAX_STOPPED_IN_A_ROW`] stopped episodes in a row the run ends with the last reason. A
-//! dropped connection, Ctrl-C, or a single drive (no `--episodes`) ends the run at once.
+//! dropped connection, Ctrl-C, or a single drive (no `--episodes`) ends the run at once. A run
+//! that ends early still reports the episodes it finished (and why it ended, `ended_early`),
+//! then exits with the error: an hour of driving is not lost to its last minutes.
 
 use std::fmt::Write as _;
 use std::io::BufRead as _;
@@ -222,7 +224,10 @@ fn confirmed(prompt: &str) -> bool {
 /// Run `umr drive`; `stop` (Ctrl-C) stops the robot and ends it.
 ///
 /// # Errors
-/// A bad checkpoint or option, no connection, no view of the scene, a link that drops.
+/// A bad checkpoint or option, no connection, no view of the scene, a link that drops. Once an
+/// episode has finished, an error (the link stopping [`MAX_STOPPED_IN_A_ROW`] episodes in a
+/// row, a dropped link) is [`AppError::DriveEnded`], carrying the report of the finished
+/// episodes (`ended_early` in its JSON) and the reason.
 pub fn run(options: &DriveOptions, stop: &AtomicBool) -> Result<String, AppError> {
     let (policy, _, meta) = load(&options.model)?;
     let horizon = policy.config().horizon;
@@ -276,7 +281,24 @@ pub fn run(options: &DriveOptions, stop: &AtomicBool) -> Result<String, AppError
         Ok::<(), AppError>(())
     })();
     disarm(&mut link);
-    result?;
+    // An error after some episodes finished keeps their report: it ends the run, not the data.
+    let ended = match result {
+        Err(error) if runs.is_empty() => return Err(error),
+        Err(error) => Some(error.to_string()),
+        Ok(()) => None,
+    };
+    report(options, &runs, latencies_ms, text, ended)
+}
+
+/// The run's report (text, or JSON with `--json`): each episode, the success count, the
+/// latency percentiles; with `ended` (why the run ended early) [`AppError::DriveEnded`].
+fn report(
+    options: &DriveOptions,
+    runs: &[EpisodeRun],
+    mut latencies_ms: Vec<f64>,
+    mut text: String,
+    ended: Option<String>,
+) -> Result<String, AppError> {
     latencies_ms.sort_by(f64::total_cmp);
     let succeeded = runs.iter().filter(|r| r.succeeded).count();
     let stopped = runs.iter().filter(|r| r.stopped.is_some()).count();
@@ -304,19 +326,28 @@ pub fn run(options: &DriveOptions, stop: &AtomicBool) -> Result<String, AppError
         p99.map_or("-".into(), |v| format!("{v:.1}")),
         latencies_ms.len()
     );
-    if options.json {
+    if let Some(reason) = &ended {
+        let _ = writeln!(text, "the run ended early: {reason}");
+    }
+    let report = if options.json {
         let episodes: Vec<Value> = runs.iter().map(EpisodeRun::to_json).collect();
-        return Ok(json!({
+        json!({
             "model": options.model.display().to_string(),
             "url": options.url,
             "execute": options.execute,
             "episodes": episodes,
             "succeeded": succeeded,
             "latency_ms": {"p50": p50, "p99": p99, "chunks": latencies_ms.len()},
+            "ended_early": ended,
         })
-        .to_string());
+        .to_string()
+    } else {
+        text
+    };
+    match ended {
+        Some(reason) => Err(AppError::DriveEnded { report, reason }),
+        None => Ok(report),
     }
-    Ok(text)
 }
 
 /// Ask for the episode with `seed` and wait until the simulator reports it.
