@@ -15,18 +15,24 @@ mkdir -p "$work"
 if [ "${KEEP:-0}" != 1 ]; then trap 'rm -rf "$work"' EXIT; fi
 export CARGO_INCREMENTAL=0
 seconds() { awk -v ns="$1" 'BEGIN { printf "%7.1f s", ns / 1e9 }'; }
+# A failed build or test run shows its log's end before the trap removes it.
+run_logged() {
+    local log="$1"
+    shift
+    "$@" >"$log" 2>&1 || { tail -n 40 "$log" >&2; echo "$0: failed: $*" >&2; exit 1; }
+}
 echo "clean cargo test --workspace --no-run, then cargo test --workspace; $(nproc) cores"
 for which in opt2 manifest; do
     extra=()
     if [ "$which" = opt2 ]; then extra=(--config 'profile.dev.package."*".opt-level=2'); fi
     start="$(date +%s%N)"
-    cargo test --workspace --locked --quiet --no-run "${extra[@]}" --target-dir "$work/$which" \
-        2>"$work/$which.build.log"
+    run_logged "$work/$which.build.log" \
+        cargo test --workspace --locked --quiet --no-run "${extra[@]}" --target-dir "$work/$which"
     built="$(date +%s%N)"
-    cargo test --workspace --locked --quiet "${extra[@]}" --target-dir "$work/$which" \
-        >"$work/$which.test.log" 2>&1
+    run_logged "$work/$which.test.log" \
+        cargo test --workspace --locked --quiet "${extra[@]}" --target-dir "$work/$which"
     tested="$(date +%s%N)"
-    printf '%-5s build %s   tests %s\n' "$which" "$(seconds "$((built - start))")" \
+    printf '%-8s build %s   tests %s\n' "$which" "$(seconds "$((built - start))")" \
         "$(seconds "$((tested - built))")"
     if [ "${KEEP:-0}" != 1 ]; then rm -rf "${work:?}/$which"; fi
 done
