@@ -232,6 +232,14 @@ mod tests {
         };
         let taken = options(&["--des", "10", "--source-share", "0.5"]).unwrap();
         assert_eq!(taken.source_share, Some(0.5));
+        assert_eq!(taken.des_config, umr_core::des::DesConfig::default());
+        let wider = options(&["--des", "10", "--des-translate-m", "0.14"]).unwrap();
+        assert!((wider.des_config.translate_m - 0.14).abs() < 1e-12);
+        let error = options(&["--des", "10", "--des-yaw-rad=-1"]).unwrap_err();
+        assert!(
+            error.to_string().starts_with("--des-yaw-rad must be"),
+            "{error}"
+        );
         assert_eq!(options(&[]).unwrap().source_share, None);
         let alone = options(&["--source-share", "0.5"]).unwrap_err();
         assert!(alone.to_string().contains("needs --des"), "{alone}");

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
+use umr_core::des::DesConfig;
 use umr_core::policy::config::{Activation, PolicyConfig};
 use umr_core::policy::flow_matching::EULER_STEPS;
 
@@ -81,6 +82,14 @@ pub struct TrainArgs {
     /// + 1) variants with --des N).
     #[arg(long)]
     pub source_share: Option<f64>,
+    /// With --des: radius (m) of the disc each object's planar translation is drawn from. Make
+    /// the variants cover the placements the policy will meet: the demonstrations' own range
+    /// widened by this much.
+    #[arg(long, default_value_t = DesConfig::default().translate_m)]
+    pub des_translate_m: f64,
+    /// With --des: largest yaw (rad) about the vertical axis through an object.
+    #[arg(long, default_value_t = DesConfig::default().yaw_rad)]
+    pub des_yaw_rad: f64,
     /// Mark every place target (the object a carry is put on) as foreground from the first
     /// frame, not only from the start of the place as the teacher does: `PriorSeg` learns to
     /// see the target, and fine tokens cover it while the policy reaches and carries.
@@ -121,6 +130,19 @@ impl TryFrom<TrainArgs> for TrainOptions {
                 )));
             }
         }
+        let des_config = DesConfig {
+            translate_m: args.des_translate_m,
+            yaw_rad: args.des_yaw_rad,
+            ..DesConfig::default()
+        };
+        des_config.validate().map_err(|e| {
+            AppError::InvalidArgument(format!(
+                "--des-{} must be {}, not {}",
+                e.field.replace('_', "-"),
+                e.expected,
+                e.value
+            ))
+        })?;
         for (flag, value) in [
             ("--steps", args.steps),
             ("--batch", args.batch),
@@ -156,6 +178,7 @@ impl TryFrom<TrainArgs> for TrainOptions {
                 }
             },
             des: args.des,
+            des_config,
             source_share: args.source_share,
             target_from_start: args.target_from_start,
             learning_rate: args.learning_rate,

@@ -53,6 +53,8 @@ pub struct TrainOptions {
     pub policy: PolicyConfig,
     /// DES variants per source episode, made in memory (0: none).
     pub des: usize,
+    /// The settings DES draws those variants with (translation disc, yaw range).
+    pub des_config: DesConfig,
     /// The share of each batch drawn from the source demonstrations' own samples, the rest from
     /// their DES variants (none: in proportion to their numbers; [`BatchDraw`]).
     pub source_share: Option<f64>,
@@ -138,7 +140,7 @@ fn load_samples(files: &[PathBuf], options: &TrainOptions) -> Result<Loaded, App
                     })
                     .map_err(|kind| EpisodeError::new(file.display().to_string(), kind))?;
             }
-            let des = Des::new(Arc::new(episode), DesConfig::default())
+            let des = Des::new(Arc::new(episode), options.des_config.clone())
                 .map_err(|e| InFile::new(file.display(), e))?;
             for i in 0..options.des {
                 let variant_seed = seed.wrapping_add(1 + i as u64);
@@ -258,6 +260,8 @@ pub fn run(
             "episodes": files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
             "des": options.des,
             "des_variants": variants,
+            "des_translate_m": options.des_config.translate_m,
+            "des_yaw_rad": options.des_config.yaw_rad,
             "source_share": options.source_share,
             "target_from_start": options.target_from_start,
             "samples": samples.len(),
@@ -314,7 +318,12 @@ mod tests {
     use super::{TrainOptions, run};
     use crate::commands::infer::{self, InferOptions};
     use crate::commands::teacher_cache::TeacherCache;
+    use umr_core::des::DesConfig;
     use umr_core::policy::config::PolicyConfig;
+
+    fn json_file(path: &Path) -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+    }
 
     #[test]
     fn trains_a_tiny_policy_writes_a_checkpoint_that_infer_loads_and_refuses_to_overwrite_it() {
@@ -329,6 +338,7 @@ mod tests {
             stride: 16,
             policy: PolicyConfig::tiny(),
             des: 0,
+            des_config: DesConfig::default(),
             source_share: None,
             target_from_start: false,
             learning_rate: 1e-3,
@@ -348,9 +358,7 @@ mod tests {
         assert!(csv.starts_with("step,learning_rate,total,ego,world,prior_seg\n"));
         let png = std::fs::read(options.out.join("loss.png")).unwrap();
         assert_eq!(&png[1..4], b"PNG");
-        let config: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(options.out.join("config.json")).unwrap())
-                .unwrap();
+        let config = json_file(&options.out.join("config.json"));
         assert_eq!(config["training"]["steps"], 30);
         assert_eq!(config["policy"]["horizon"], 8);
 
@@ -407,12 +415,13 @@ mod tests {
         // a complete checkpoint. Half of each batch is drawn from the source's own samples.
         let error = run(&options, &mut |_, _| {}, &AtomicBool::new(false)).unwrap_err();
         assert!(error.to_string().contains("--force"), "{error}");
-        let forced = TrainOptions {
+        let mut forced = TrainOptions {
             force: true,
             des: 2,
             source_share: Some(0.5),
             ..options.clone()
         };
+        forced.des_config.translate_m = 0.05;
         let summary = run(&forced, &mut |_, _| {}, &AtomicBool::new(true)).unwrap();
         let summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
         assert_eq!(summary["steps"], 1);
@@ -422,10 +431,9 @@ mod tests {
         assert_eq!(summary["samples"], 3 * 14, "{summary}");
         assert_eq!(summary["source_samples"], 14, "{summary}");
         assert_eq!(summary["expected_source_share"], 0.5, "{summary}");
-        let config: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(options.out.join("config.json")).unwrap())
-                .unwrap();
+        let config = json_file(&options.out.join("config.json"));
         assert_eq!(config["training"]["steps"], 1);
         assert_eq!(config["training"]["source_share"], 0.5, "{config}");
+        assert_eq!(config["training"]["des_translate_m"], 0.05, "{config}");
     }
 }
