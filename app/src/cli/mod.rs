@@ -152,8 +152,15 @@ pub struct FlowArgs {
 /// A core config's error under the flag that set the field (`yaw_rad` → `--yaw-rad`).
 #[must_use]
 pub fn flag_error(error: &ConfigError) -> AppError {
+    prefixed_flag_error("", error)
+}
+
+/// [`flag_error`] for flags named with a prefix before the field (`des-`: `yaw_rad` →
+/// `--des-yaw-rad`).
+#[must_use]
+pub fn prefixed_flag_error(prefix: &str, error: &ConfigError) -> AppError {
     AppError::InvalidArgument(format!(
-        "--{} must be {}, not {}",
+        "--{prefix}{} must be {}, not {}",
         error.field.replace('_', "-"),
         error.expected,
         error.value

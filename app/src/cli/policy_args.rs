@@ -135,14 +135,9 @@ impl TryFrom<TrainArgs> for TrainOptions {
             yaw_rad: args.des_yaw_rad,
             ..DesConfig::default()
         };
-        des_config.validate().map_err(|e| {
-            AppError::InvalidArgument(format!(
-                "--des-{} must be {}, not {}",
-                e.field.replace('_', "-"),
-                e.expected,
-                e.value
-            ))
-        })?;
+        des_config
+            .validate()
+            .map_err(|e| super::prefixed_flag_error("des-", &e))?;
         for (flag, value) in [
             ("--steps", args.steps),
             ("--batch", args.batch),
