@@ -22,7 +22,11 @@ the gripper while it held the object): the median horizontal offset from the tar
 the mean offset per axis, and the least-squares slopes of the release point (the target's start
 plus the offset) per axis against the target's start (1: the carry goes to the target wherever
 it is; 0: it ignores the target) and against the carried object's own start (1: it is put down
-at a fixed offset from where it was picked up). Standard library only. An episode without
+at a fixed offset from where it was picked up). From the reports' chunk logs (`chunk_log`, the
+simulator's progress after each chunk): after which chunk the fingers first held the object, in
+the episodes that succeeded and in those that grasped and failed, and of the latter how many
+still held it at their end and how high it was then (`held_now`, `rise_m`), so a grasp that came
+too late reads apart from one that was lost. Standard library only. An episode without
 `objects_start_m` (a report from before the drive kept it) is counted under "unknown".
 """
 
@@ -195,6 +199,38 @@ def over_target(episodes):
     return len(reporting), len(over), median_cm
 
 
+def first_held_chunk(episode):
+    """The 1-based chunk after which the episode's progress first says grasped (None: no chunk
+    log, or never)."""
+    for i, entry in enumerate(episode.get("chunk_log") or []):
+        progress = entry.get("progress") if isinstance(entry, dict) else None
+        if isinstance(progress, dict) and progress.get("grasped"):
+            return i + 1
+    return None
+
+
+def median(values):
+    values = sorted(values)
+    return values[len(values) // 2] if values else None
+
+
+def grasp_timing(episodes):
+    """From the chunk logs: (median first-held chunk of the successes and their count, the same
+    for the failed grasps, the failed grasps with a log, how many of those held the object at
+    their end, the median rise at the end in cm); None when no episode has a chunk log."""
+    logged = [e for e in episodes if e.get("chunk_log")]
+    if not logged:
+        return None
+    won = [c for e in logged if e.get("succeeded") and (c := first_held_chunk(e)) is not None]
+    lost = [e for e in logged if not e.get("succeeded") and first_held_chunk(e) is not None]
+    ends = [e["chunk_log"][-1].get("progress") for e in lost]
+    ends = [p for p in ends if isinstance(p, dict)]
+    held = sum(1 for p in ends if p.get("held_now") is True)
+    rises = [100 * p["rise_m"] for p in ends if isinstance(p.get("rise_m"), (int, float))]
+    return (median(won), len(won), median([first_held_chunk(e) for e in lost]), len(lost),
+            held, median(rises))
+
+
 def main(argv):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("reports", nargs="+")
@@ -239,6 +275,18 @@ def main(argv):
                 f"; the least horizontal distance of its centre from the target's, median "
                 f"{median_cm:.1f} cm")
             print(f"Carried above the target's top: {carried} of {reporting} episodes{closest}.")
+            print()
+        timing = grasp_timing(report.get("episodes", []))
+        if timing is not None:
+            won, n_won, lost, n_lost, held, rise_cm = timing
+            text = (f"First held (from the chunk logs): after chunk {won} (median) in the "
+                    f"{n_won} successes" if n_won else "First held (from the chunk logs): no success")
+            if n_lost:
+                text += (f"; after chunk {lost} in the {n_lost} that grasped and failed, of "
+                         f"which {held} still held the object at their end")
+                if rise_cm is not None:
+                    text += f", the object then {rise_cm:.1f} cm above its start (median)"
+            print(text + ".")
             print()
         let_go = releases(report.get("episodes", []))
         if let_go is not None:

@@ -64,10 +64,11 @@ fn robot(
         pose,
     }
     .to_json();
-    // A simulator's status: how far the episode got, which the report passes on.
-    let status = |seed: u64| {
+    // A simulator's status: how far the episode got, which the report passes on; its `step`
+    // counts the trajectories received, so the chunk log shows which status followed which chunk.
+    let status = |seed: u64, step: usize| {
         json!({"data": json!({
-            "seed": seed, "step": 1, "succeeded": false,
+            "seed": seed, "step": step, "succeeded": false,
             "objects_start_m": [[0.01, -0.02, 0.82]],
             "progress": {"closest_m": 0.05, "grasped": false, "lifted_m": 0.0, "closed_at_m": [0.006, 0.008, 0.02]},
         })
@@ -83,7 +84,7 @@ fn robot(
             raw.publish(topics::EE_STATE, state.clone());
             if tick.is_multiple_of(10) {
                 raw.publish(topics::POINTS, cloud.clone());
-                raw.publish(topics::EPISODE_STATUS, status(seed));
+                raw.publish(topics::EPISODE_STATUS, status(seed, received.len()));
             }
             tick += 1;
             let Some(m) = raw.wait(Duration::from_millis(20), |m| {
@@ -248,6 +249,53 @@ fn the_placement_table_says_how_far_the_reach_follows_the_object() {
 
 #[test]
 #[ignore = "needs the test venv's Python: scripts/check.sh runs it"]
+fn the_placement_table_says_when_the_grasp_came_and_whether_it_held() {
+    // Chunk logs: two successes first holding the cube after chunks 2 and 4; three failed
+    // grasps first holding it after chunks 3, 7 and 8, two of them holding it at their end
+    // (1.5 and 0.5 cm up), one dropped (0 cm); one failure never grasped.
+    let chunk = |grasped: bool, held_now: bool, rise_m: f64| {
+        json!({"gripper": "0", "hand_travel_m": 0.01,
+               "progress": {"grasped": grasped, "held_now": held_now, "rise_m": rise_m}})
+    };
+    let episode = |succeeded: bool, first_held: usize, chunks: usize, end: (bool, f64)| {
+        let log: Vec<Value> = (1..=chunks)
+            .map(|c| {
+                if c == chunks {
+                    chunk(c >= first_held, end.0, end.1)
+                } else {
+                    chunk(c >= first_held, c >= first_held, 0.0)
+                }
+            })
+            .collect();
+        json!({"succeeded": succeeded, "objects_start_m": [[0.0, 0.0, 0.82]],
+               "progress": {"closest_m": 0.01, "grasped": first_held <= chunks},
+               "chunk_log": log})
+    };
+    let report = json!({"model": "m", "episodes": [
+        episode(true, 2, 3, (true, 0.03)),
+        episode(true, 4, 5, (true, 0.03)),
+        episode(false, 3, 8, (true, 0.015)),
+        episode(false, 7, 8, (false, 0.0)),
+        episode(false, 8, 8, (true, 0.005)),
+        episode(false, 9, 8, (false, 0.0)),
+    ]});
+    let text = placement_table(&report);
+    assert!(
+        text.contains(
+            "First held (from the chunk logs): after chunk 4 (median) in the 2 successes; \
+             after chunk 7 in the 3 that grasped and failed, of which 2 still held the object \
+             at their end, the object then 0.5 cm above its start (median)."
+        ),
+        "{text}"
+    );
+    // A report without chunk logs (from before the drive kept them) has no such line.
+    let old =
+        json!({"model": "m", "episodes": [{"succeeded": true, "progress": {"grasped": true}}]});
+    assert!(!placement_table(&old).contains("First held"));
+}
+
+#[test]
+#[ignore = "needs the test venv's Python: scripts/check.sh runs it"]
 fn the_placement_table_says_how_close_to_the_target_the_object_was_carried() {
     // Stack-on-target: carried above B's top at 0.4, 6 and 3 cm from its centre at the least
     // (median 3 cm); one grasped but never lifted that high; one never grasped.
@@ -325,6 +373,34 @@ fn the_policy_drives_the_robot_from_its_view_chunk_by_chunk() {
     assert_eq!(report["latency_ms"]["chunks"], 2, "{report}");
     assert!(report["latency_ms"]["p50"].as_f64().unwrap() > 0.0);
     assert_eq!(received.len(), 2, "two chunks reached the robot");
+
+    // The chunk log: per chunk, its 8 gripper commands, the hand's travel to its last action,
+    // and the status that followed it (the first chunk's when the next view came, the second's
+    // at the episode's end).
+    let log = report["episodes"][0]["chunk_log"].as_array().unwrap();
+    assert_eq!(log.len(), 2, "{report}");
+    for (i, (entry, sent)) in log.iter().zip(&received).enumerate() {
+        let gripper = entry["gripper"].as_str().unwrap();
+        assert!(
+            gripper.len() == 8 && gripper.chars().all(|c| c == '0' || c == '1'),
+            "{entry}"
+        );
+        let points = sent["points"].as_array().unwrap();
+        let (from, to) = (translation(&points[0]), translation(&points[8]));
+        let travel_m = from
+            .iter()
+            .zip(&to)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let logged_m = entry["hand_travel_m"].as_f64().unwrap();
+        assert!(
+            (logged_m - travel_m).abs() < 1e-9,
+            "{logged_m} against {travel_m}"
+        );
+        assert_eq!(entry["step"], i + 1, "the status after chunk {i}: {entry}");
+        assert_eq!(entry["progress"]["closest_m"], 0.05, "{entry}");
+    }
 
     // What the robot got is the policy's prediction on its own view, re-anchored at its pose.
     let (policy, _, meta) = load(&model_dir()).unwrap();

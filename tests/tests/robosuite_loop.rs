@@ -169,6 +169,12 @@ fn a_recorded_demonstration_replayed_through_the_gate_lifts_the_cube_in_robosuit
             && progress["lifted_m"].as_f64().unwrap() > 0.02,
         "seed 7 replayed: {status}"
     );
+    // At the motion's end the cube is back on the table, let go: the latest step's rise and
+    // hold, where `lifted_m` keeps the most.
+    assert!(
+        progress["held_now"] == false && progress["rise_m"].as_f64().unwrap().abs() < 0.01,
+        "seed 7 replayed, at its end: {status}"
+    );
     // And it closed on the cube: the grip site within 1 cm of its centre, horizontally.
     assert!(
         closed_beside_m(progress) < 0.01,

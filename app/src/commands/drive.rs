@@ -10,7 +10,11 @@
 //! (from the cloud's arrival to the trajectory's sending: policy, preview and link). Where the
 //! simulator reports an episode's `progress` (closest approach to the carried object, whether it
 //! was grasped, how high it rose), each episode's line and JSON carry it, so a failure that never
-//! reached the object reads apart from one that dropped it.
+//! reached the object reads apart from one that dropped it. Each episode's JSON also logs its
+//! chunks (`chunk_log`): the gripper command per executed action, how far the chunk moves the
+//! hand, and the simulator's `step` and `progress` in the latest status when the next view
+//! arrived (for the last chunk, at the episode's end), so a grasp that rose a little and fell
+//! back, or one that came in the last chunk, reads apart from one that never rose.
 //!
 //! With `--episodes N`, an episode whose motion the link stops or refuses (the watchdog, an
 //! e-stop, a disarmed gate) ends as `stopped` with the server's reason and the run goes on with
@@ -82,6 +86,32 @@ struct EpisodeRun {
     /// Where the simulator placed the objects (`objects_start_m` of the status), so a report
     /// shows which placements the policy managed.
     objects_start_m: Option<Value>,
+    /// The executed chunks, in order.
+    chunk_log: Vec<ChunkRecord>,
+}
+
+/// One executed chunk of an episode (`chunk_log` in the JSON).
+#[derive(Debug, Clone)]
+struct ChunkRecord {
+    /// The executed actions' gripper commands ([`gripper_pattern`]).
+    gripper: String,
+    /// From the robot's pose at the chunk's start to the last executed action's pose.
+    hand_travel_m: f64,
+    /// `step` and `progress` of the episode's latest status after the chunk: when the next view
+    /// arrived, or for the episode's last chunk, at its end (`None`: no status of this episode).
+    after: Option<Value>,
+}
+
+impl ChunkRecord {
+    fn to_json(&self) -> Value {
+        let field = |name: &str| self.after.as_ref().and_then(|a| a.get(name)).cloned();
+        json!({
+            "gripper": self.gripper,
+            "hand_travel_m": self.hand_travel_m,
+            "step": field("step"),
+            "progress": field("progress"),
+        })
+    }
 }
 
 impl EpisodeRun {
@@ -118,6 +148,7 @@ impl EpisodeRun {
             "stopped": self.stopped,
             "progress": self.progress,
             "objects_start_m": self.objects_start_m,
+            "chunk_log": self.chunk_log.iter().map(ChunkRecord::to_json).collect::<Vec<_>>(),
         })
     }
 }
@@ -206,6 +237,23 @@ fn instruction_of(link: &RobotLink, options: &DriveOptions) -> String {
             .episode_instruction()
             .unwrap_or(DEFAULT_INSTRUCTION)
             .to_owned()
+    })
+}
+
+/// The latest episode status if it is this episode's (a status of another seed is not its own).
+fn own_status(link: &RobotLink, seed: Option<u32>) -> Option<&Value> {
+    link.robot().episode.as_ref().filter(|e| {
+        seed.is_none_or(|s| e.get("seed").and_then(Value::as_u64) == Some(u64::from(s)))
+    })
+}
+
+/// `step` and `progress` of this episode's latest status, for the chunk log.
+fn chunk_outcome(link: &RobotLink, seed: Option<u32>) -> Option<Value> {
+    own_status(link, seed).map(|e| {
+        json!({
+            "step": e.get("step").cloned().unwrap_or(Value::Null),
+            "progress": e.get("progress").cloned().unwrap_or(Value::Null),
+        })
     })
 }
 
@@ -410,6 +458,8 @@ fn drive_episode(
     };
     let mut gripper_command = 0.0;
     let mut last_cloud = link.robot().clouds_received.saturating_sub(1);
+    // The last executed chunk, waiting for the status that follows it.
+    let mut executed: Option<ChunkRecord> = None;
     while run.chunks < options.max_chunks && !stop.load(Ordering::Relaxed) {
         if episode_succeeded(link) {
             run.succeeded = true;
@@ -426,6 +476,10 @@ fn drive_episode(
             Ok(l.robot().clouds_received > last_cloud)
         })?;
         let observed_at = Instant::now();
+        if let Some(mut record) = executed.take() {
+            record.after = chunk_outcome(link, seed);
+            run.chunk_log.push(record);
+        }
         last_cloud = link.robot().clouds_received;
         let base_from_ee = link
             .robot()
@@ -472,6 +526,11 @@ fn drive_episode(
             break;
         }
         latencies_ms.push(observed_at.elapsed().as_secs_f64() * 1e3);
+        executed = Some(ChunkRecord {
+            gripper: gripper_pattern(actions.iter().map(|a| a.gripper)),
+            hand_travel_m: se3::translation_distance_m(&base_from_ee, &end),
+            after: None,
+        });
         if let Some(why) = follow_or_stop(link, &trajectory, options, stop)? {
             run.chunks += 1;
             run.stopped = Some(why);
@@ -480,6 +539,13 @@ fn drive_episode(
         gripper_command = actions.last().map_or(gripper_command, |a| a.gripper);
         run.chunks += 1;
     }
+    finish_episode(link, &mut run, executed);
+    Ok(run)
+}
+
+/// The episode's end: its success, its last chunk's outcome, its progress and placement from
+/// its latest status.
+fn finish_episode(link: &mut RobotLink, run: &mut EpisodeRun, executed: Option<ChunkRecord>) {
     // The status of the last step may arrive just after the motion.
     let settle = Instant::now();
     while !run.succeeded && settle.elapsed() < Duration::from_millis(300) {
@@ -487,10 +553,12 @@ fn drive_episode(
         run.succeeded = episode_succeeded(link);
         std::thread::sleep(Duration::from_millis(10));
     }
-    // This episode's own status only: a status of another seed is not its own.
-    let status = link.robot().episode.as_ref().filter(|e| {
-        seed.is_none_or(|s| e.get("seed").and_then(Value::as_u64) == Some(u64::from(s)))
-    });
+    let seed = run.seed;
+    if let Some(mut record) = executed {
+        record.after = chunk_outcome(link, seed);
+        run.chunk_log.push(record);
+    }
+    let status = own_status(link, seed);
     run.progress = status
         .and_then(|e| e.get("progress"))
         .filter(|p| p.is_object())
@@ -499,7 +567,6 @@ fn drive_episode(
         .and_then(|e| e.get("objects_start_m"))
         .filter(|p| p.is_array())
         .cloned();
-    Ok(run)
 }
 
 #[cfg(test)]

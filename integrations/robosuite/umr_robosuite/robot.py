@@ -16,7 +16,7 @@ Publishes, every control step (20 Hz of simulated time):
 - ``/umr/episode_status`` (``std_msgs/msg/String``, JSON: seed, step, reward, success now,
   succeeded at any step so far, done, the objects' start positions, the task's instruction,
   the episode's ``progress`` so far (``scene``: ``closest_m``, ``grasped``, ``lifted_m``,
-  ``closed_at_m``; ``over_target_m`` and ``released_at_m`` for Stack-on-target),
+  ``held_now``, ``rise_m``, ``closed_at_m``; ``over_target_m`` and ``released_at_m`` for Stack-on-target),
   and the ``start_id`` and ``error`` of the last ``/umr/episode_start``);
 - with ``--cameras``, every K steps ``/umr/points`` (``PointCloud2``: x y z float32 + rgb packed
   in a float32, world frame, the shared episodes' crop and resampling).

@@ -24,7 +24,9 @@
 - Progress (``progress``): how far an episode got toward the task with the object it carries
   (the task's first), kept over the control steps since the reset: the closest the grip site came
   to the object's centre, whether the fingers ever grasped it (robosuite's own check: both finger
-  pads touching it) and the most it rose above its start; and where the gripper first closed
+  pads touching it) and the most it rose above its start, with the same two at the latest step
+  (``held_now``, ``rise_m``: where a grasp that rose a little and fell back reads apart from one
+  that never rose); and where the gripper first closed
   (``closed_at_m``: the grip site minus the object's centre, world frame, at the first control
   step whose command closes it; ``None`` until then). For a task with a target (``stackon``:
   A onto B) also ``over_target_m``: the least horizontal distance of the carried object's centre
@@ -226,6 +228,8 @@ class Scene:
             "closest_m": float("inf"),
             "grasped": False,
             "lifted_m": 0.0,
+            "held_now": False,
+            "rise_m": 0.0,
             "closed_at_m": None,
         }
         if "target" in self.spec:
@@ -247,9 +251,10 @@ class Scene:
         progress["closest_m"] = min(progress["closest_m"], float(np.linalg.norm(grip - carried)))
         held = bool(env._check_grasp(gripper=env.robots[0].gripper, object_geoms=obj))
         progress["grasped"] = progress["grasped"] or held
-        progress["lifted_m"] = max(
-            progress["lifted_m"], float(carried[2] - self.start_positions[0][2])
-        )
+        rise_m = float(carried[2] - self.start_positions[0][2])
+        progress["lifted_m"] = max(progress["lifted_m"], rise_m)
+        progress["held_now"] = held
+        progress["rise_m"] = rise_m
         target = self.spec.get("target")
         if target is not None:
             on = self.object_pose(target)[:3, 3]
