@@ -296,6 +296,52 @@ fn the_placement_table_says_when_the_grasp_came_and_whether_it_held() {
 
 #[test]
 #[ignore = "needs the test venv's Python: scripts/check.sh runs it"]
+fn a_pick_and_place_cut_after_its_lift_keeps_the_frames_up_to_the_rise() {
+    let source = read_npz_file(&sample_path()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let run = |out: &std::path::Path| {
+        std::process::Command::new(venv_python())
+            .arg(workspace_dir().join("bench/trim_after_lift.py"))
+            .arg(sample_path())
+            .arg(out)
+            .args(["--rise-m", "0.05"])
+            .output()
+            .unwrap()
+    };
+    let out = run(dir.path());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cut = read_npz_file(&dir.path().join("sample_lift.npz")).unwrap();
+    let n = cut.world_from_ee().len();
+    assert!(n > 1 && n < source.world_from_ee().len(), "{n} frames");
+    // The same frames, up to the first one 5 cm above where the gripper first closed.
+    let closed = source.gripper().iter().position(|&g| g >= 0.5).unwrap();
+    let z = |t: usize| source.world_from_ee()[t].translation.z;
+    assert!(closed < n - 1, "closes at {closed}, cut after {}", n - 1);
+    assert!(z(n - 1) >= z(closed) + 0.05, "the last frame has risen");
+    assert!(
+        (closed..n - 1).all(|t| z(t) < z(closed) + 0.05),
+        "and is the first that has"
+    );
+    for t in [0, closed, n - 1] {
+        assert_eq!(
+            cut.world_from_ee()[t],
+            source.world_from_ee()[t],
+            "frame {t}"
+        );
+        assert_eq!(cut.frame_points(t), source.frame_points(t), "frame {t}");
+    }
+    assert_eq!(cut.gripper(), &source.gripper()[..n]);
+    // Never into the episode's own directory.
+    let refused = run(sample_path().parent().unwrap());
+    assert_eq!(refused.status.code(), Some(2));
+}
+
+#[test]
+#[ignore = "needs the test venv's Python: scripts/check.sh runs it"]
 fn the_placement_table_says_how_close_to_the_target_the_object_was_carried() {
     // Stack-on-target: carried above B's top at 0.4, 6 and 3 cm from its centre at the least
     // (median 3 cm); one grasped but never lifted that high; one never grasped.
