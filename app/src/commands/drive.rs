@@ -86,8 +86,8 @@ struct EpisodeRun {
     /// Where the simulator placed the objects (`objects_start_m` of the status), so a report
     /// shows which placements the policy managed.
     objects_start_m: Option<Value>,
-    /// The executed chunks, in order.
-    chunk_log: Vec<ChunkRecord>,
+    /// The executed chunks, in order, as [`ChunkRecord::to_json`] wrote them.
+    chunk_log: Vec<Value>,
 }
 
 /// One executed chunk of an episode (`chunk_log` in the JSON).
@@ -97,14 +97,14 @@ struct ChunkRecord {
     gripper: String,
     /// From the robot's pose at the chunk's start to the last executed action's pose.
     hand_travel_m: f64,
-    /// `step` and `progress` of the episode's latest status after the chunk: when the next view
-    /// arrived, or for the episode's last chunk, at its end (`None`: no status of this episode).
-    after: Option<Value>,
 }
 
 impl ChunkRecord {
-    fn to_json(&self) -> Value {
-        let field = |name: &str| self.after.as_ref().and_then(|a| a.get(name)).cloned();
+    /// The record with `step` and `progress` of the episode's latest status after the chunk:
+    /// when the next view arrived, or for the episode's last chunk, at its end (`null`: no
+    /// status of this episode, or no such field).
+    fn to_json(&self, link: &RobotLink, seed: Option<u32>) -> Value {
+        let field = |name: &str| own_status(link, seed).and_then(|e| e.get(name)).cloned();
         json!({
             "gripper": self.gripper,
             "hand_travel_m": self.hand_travel_m,
@@ -148,7 +148,7 @@ impl EpisodeRun {
             "stopped": self.stopped,
             "progress": self.progress,
             "objects_start_m": self.objects_start_m,
-            "chunk_log": self.chunk_log.iter().map(ChunkRecord::to_json).collect::<Vec<_>>(),
+            "chunk_log": self.chunk_log,
         })
     }
 }
@@ -244,16 +244,6 @@ fn instruction_of(link: &RobotLink, options: &DriveOptions) -> String {
 fn own_status(link: &RobotLink, seed: Option<u32>) -> Option<&Value> {
     link.robot().episode.as_ref().filter(|e| {
         seed.is_none_or(|s| e.get("seed").and_then(Value::as_u64) == Some(u64::from(s)))
-    })
-}
-
-/// `step` and `progress` of this episode's latest status, for the chunk log.
-fn chunk_outcome(link: &RobotLink, seed: Option<u32>) -> Option<Value> {
-    own_status(link, seed).map(|e| {
-        json!({
-            "step": e.get("step").cloned().unwrap_or(Value::Null),
-            "progress": e.get("progress").cloned().unwrap_or(Value::Null),
-        })
     })
 }
 
@@ -476,9 +466,8 @@ fn drive_episode(
             Ok(l.robot().clouds_received > last_cloud)
         })?;
         let observed_at = Instant::now();
-        if let Some(mut record) = executed.take() {
-            record.after = chunk_outcome(link, seed);
-            run.chunk_log.push(record);
+        if let Some(record) = executed.take() {
+            run.chunk_log.push(record.to_json(link, seed));
         }
         last_cloud = link.robot().clouds_received;
         let base_from_ee = link
@@ -529,7 +518,6 @@ fn drive_episode(
         executed = Some(ChunkRecord {
             gripper: gripper_pattern(actions.iter().map(|a| a.gripper)),
             hand_travel_m: se3::translation_distance_m(&base_from_ee, &end),
-            after: None,
         });
         if let Some(why) = follow_or_stop(link, &trajectory, options, stop)? {
             run.chunks += 1;
@@ -554,9 +542,8 @@ fn finish_episode(link: &mut RobotLink, run: &mut EpisodeRun, executed: Option<C
         std::thread::sleep(Duration::from_millis(10));
     }
     let seed = run.seed;
-    if let Some(mut record) = executed {
-        record.after = chunk_outcome(link, seed);
-        run.chunk_log.push(record);
+    if let Some(record) = executed {
+        run.chunk_log.push(record.to_json(link, seed));
     }
     let status = own_status(link, seed);
     run.progress = status
