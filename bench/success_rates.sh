@@ -17,6 +17,8 @@
 # Environment (defaults: the full evaluation, hours on two cores):
 #   DEMOS="3 10"  DES=10  STEPS=6000  BATCH=8  EPISODES=50  HALF_RANGE_M=0.1  MAX_CHUNKS=12
 #   TRAIN_FLAGS (extra `umr train` flags, e.g. "--target-from-start"; recorded in the table),
+#   RECORD_FLAGS (extra recorder flags, e.g. "--finish hold" for Lift demonstrations that end
+#   holding the cube up; recorded in the table; demonstrations already in OUT/demos are kept),
 #   UMR_BIN (target/release/umr, built if missing), PORT (9399),
 #   OUT (target/bench/success_rates/TASK), RETRAIN=0 (keep models already trained in OUT).
 # The policies are trained first, with no simulator running, then driven one after another.
@@ -32,6 +34,7 @@ episodes="${EPISODES:-50}"
 half_range_m="${HALF_RANGE_M:-0.1}"
 max_chunks="${MAX_CHUNKS:-12}"
 read -r -a train_flags <<< "${TRAIN_FLAGS:-}"
+read -r -a record_flags <<< "${RECORD_FLAGS:-}"
 bin="${UMR_BIN:-target/release/umr}"
 port="${PORT:-9399}"
 out="${OUT:-target/bench/success_rates/$task}"
@@ -45,7 +48,7 @@ mkdir -p "$out/demos"
 seed=200
 while [ "$(find "$out/demos" -name "${task}_s*.npz" ! -name '*.truth.npz' | wc -l)" -lt "$most" ]; do
     [ -e "$out/demos/${task}_s$seed.npz" ] || "$python" -m umr_robosuite record --task "$task" \
-        --seed "$seed" --episodes 1 --out "$out/demos" >&2 || true
+        --seed "$seed" --episodes 1 --out "$out/demos" "${record_flags[@]}" >&2 || true
     seed=$(( seed + 1 ))
     [ "$seed" -lt 400 ] || { echo "cannot record $most demonstrations" >&2; exit 1; }
 done
@@ -109,7 +112,7 @@ wall_s=$(( $(date +%s) - started ))
 {
     echo "$task, objects within ±$half_range_m m; $episodes episodes (seeds 5000 ..), up to" \
         "$max_chunks chunks each; trained $steps steps × batch $batch, seed 0," \
-        "train flags: ${TRAIN_FLAGS:-none};" \
+        "record flags: ${RECORD_FLAGS:-none}; train flags: ${TRAIN_FLAGS:-none};" \
         "drive flags: ${*:-none}. $(date -u +%Y-%m-%d), wall time $wall_s s."
     echo
     echo "| demos | DES per demo | succeeded | rate | grasped | closest approach when never grasped, median (cm) | closed without a grasp: episodes, median offset at closing | episodes ended by a refusal or a link stop | latency p50 / p99 (ms) | training (s) |"

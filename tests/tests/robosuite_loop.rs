@@ -6,7 +6,8 @@
 //! the two apart (closed on the cube, held and lifted; closed beside it, never within 2 cm, never
 //! held). DES variants of it are checked there by `umr augment --validate`: a variant replayed
 //! with its cube moved as DES moved it succeeds, the same motion with the cube left where it was
-//! does not, and a source that does not match the simulator's scene stops the run. Needs the robosuite venv (`--ignored`;
+//! does not, and a source that does not match the simulator's scene stops the run. The recorder's
+//! Lift with `--finish hold` ends holding the cube up, and Stack refuses it. Needs the robosuite venv (`--ignored`;
 //! `integrations/robosuite/setup.sh`, `$UMR_ROBOSUITE_PYTHON`).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -325,4 +326,53 @@ fn des_variants_are_checked_in_robosuite_with_their_objects_moved() {
     assert!(error.contains("--source-seed"), "{error}");
     assert!(!elsewhere.path().join("lift_s7_des_0.npz").exists());
     drop(robot);
+}
+
+#[test]
+#[ignore = "needs the robosuite venv: integrations/robosuite/setup.sh"]
+fn a_lift_recorded_to_hold_ends_with_the_cube_held_up_and_no_other_task_takes_that_finish() {
+    let _one = ONE_SIMULATOR
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let out = tempfile::tempdir().unwrap();
+    let record = |task: &str| {
+        Command::new(robosuite_python())
+            .args(["-m", "umr_robosuite", "record", "--task", task])
+            .args([
+                "--seed", "7", "--points", "256", "--finish", "hold", "--out",
+            ])
+            .arg(out.path())
+            .current_dir(workspace_dir())
+            .output()
+            .unwrap()
+    };
+    let run = record("lift");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let report: Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert_eq!(report["finish"], "hold", "{report}");
+    assert_eq!(report["succeeded"], true, "{report}");
+
+    // Closed once and never opened again, the hand last 15 cm above where it closed; the same
+    // seed's pick-and-place (the bundled recording) sets the cube down, opens, and is longer.
+    let held = read_npz_file(&out.path().join("lift_s7.npz")).unwrap();
+    let closed = held.gripper().iter().position(|&g| g >= 0.5).unwrap();
+    assert!(held.gripper()[closed..].iter().all(|&g| g >= 0.5));
+    let z = |t: usize| held.world_from_ee()[t].translation.z;
+    let last = held.world_from_ee().len() - 1;
+    assert!(z(last) > z(closed) + 0.14, "{} -> {}", z(closed), z(last));
+    let placed = read_npz_file(&test_data_path("lift_s7.npz")).unwrap();
+    assert!(placed.gripper().last().is_some_and(|&g| g < 0.5));
+    assert!(last < placed.world_from_ee().len() - 1);
+
+    // Stack succeeds only once the cube is placed: refused before anything is simulated.
+    let refused = record("stack");
+    assert_eq!(refused.status.code(), Some(2));
+    let error = String::from_utf8_lossy(&refused.stderr);
+    assert!(error.contains("'hold' applies to lift only"), "{error}");
+    assert!(!out.path().join("stack_s7.npz").exists());
 }

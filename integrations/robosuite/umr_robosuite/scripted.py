@@ -10,10 +10,13 @@ acceleration a and angular rate omega below (well under the gate's 0.25 m/s, 2.5
 segment's duration is then stretched by a seeded factor in [1, 1.35], so the gripper's events
 fall on different frames in every demonstration.
 
-The plan: above the cube (10 cm), down to the grasp, close, up 15 cm, across to above the place
-spot, down, open, up 10 cm. The hand keeps pointing down and turns about z to the cube's nearest
-quarter-turn yaw. Lift and Stack place the cube on the table 12-20 cm from its start (a direction
-drawn from the seed, kept within the workspace); Stack-on-target places cube A on cube B.
+The plan (``finish="place"``): above the cube (10 cm), down to the grasp, close, up 15 cm, across
+to above the place spot, down, open, up 10 cm. The hand keeps pointing down and turns about z to
+the cube's nearest quarter-turn yaw. Lift and Stack place the cube on the table 12-20 cm from its
+start (a direction drawn from the seed, kept within the workspace); Stack-on-target places cube A
+on cube B. With ``finish="hold"`` (Lift only, whose check is the lift itself) the plan ends after
+the lift: the hand holds the closed gripper 15 cm up for ``TOP_HOLD_S``, so no frame shows the
+closed gripper on a resting cube with the release still to come.
 """
 
 import numpy as np
@@ -30,6 +33,8 @@ ABOVE_M = 0.10
 LIFT_M = 0.15
 PLACE_CLEARANCE_M = 0.004
 WORKSPACE_HALF_XY_M = 0.25
+TOP_HOLD_S = 1.0
+FINISHES = ("place", "hold")
 
 
 def min_jerk(tau):
@@ -77,30 +82,46 @@ def place_spot(scene, rng, start_xy):
     raise ValueError("no place spot 12-20 cm from the cube lies in the workspace")
 
 
-def plan(scene, rng):
+def check_finish(task, finish):
+    """``ValueError`` unless ``finish`` is one of ``FINISHES`` and suits the task."""
+    if finish not in FINISHES:
+        raise ValueError(f"finish {finish!r} is not one of {', '.join(FINISHES)}")
+    if finish == "hold" and task != "lift":
+        raise ValueError(
+            f"finish 'hold' applies to lift only: {task} succeeds only once the cube is placed"
+        )
+
+
+def plan(scene, rng, finish="place"):
     """The waypoints (poses 4 x 4 with the gripper command held from each on) and the
     stretched segment durations: a list of (pose, gripper, duration_s)."""
+    check_finish(scene.task, finish)
     hand = scene.world_from_ee()
     cube = scene.object_pose(0)
     down = nearest_quarter_turn(hand, cube)
     cube_p = cube[:3, 3]
-    spot = place_spot(scene, rng, cube_p[:2])
     grasp = pose_matrix(cube_p, down)
     above = pose_matrix(cube_p + [0, 0, ABOVE_M], down)
     lifted = pose_matrix(cube_p + [0, 0, LIFT_M], down)
-    over_spot = pose_matrix(spot + [0, 0, LIFT_M], down)
-    placed = pose_matrix(spot + [0, 0, PLACE_CLEARANCE_M], down)
-    retreat = pose_matrix(spot + [0, 0, ABOVE_M], down)
     steps = [
         (above, 0.0, None),
         (grasp, 0.0, None),
         (grasp, 1.0, GRIPPER_HOLD_S),
         (lifted, 1.0, None),
-        (over_spot, 1.0, None),
-        (placed, 1.0, None),
-        (placed, 0.0, GRIPPER_HOLD_S),
-        (retreat, 0.0, None),
     ]
+    if finish == "hold":
+        steps.append((lifted, 1.0, TOP_HOLD_S))
+    else:
+        spot = place_spot(scene, rng, cube_p[:2])
+        over_spot = pose_matrix(spot + [0, 0, LIFT_M], down)
+        placed = pose_matrix(spot + [0, 0, PLACE_CLEARANCE_M], down)
+        retreat = pose_matrix(spot + [0, 0, ABOVE_M], down)
+        steps += [
+            (over_spot, 1.0, None),
+            (placed, 1.0, None),
+            (placed, 0.0, GRIPPER_HOLD_S),
+            (retreat, 0.0, None),
+        ]
     out = []
     previous = hand
     for pose, gripper, hold in steps:
