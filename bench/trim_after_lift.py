@@ -8,7 +8,9 @@ The scripted Lift demonstrations (`integrations/robosuite`, `scripted.py`) grasp
 it 15 cm, carry it 12-20 cm and set it down: the view "gripper closed on the cube resting on the
 table" comes twice in every demonstration, once just before the lift and once just before the
 release. This cuts the carry and the release, so an experiment can tell whether that aliasing is
-what makes a policy let go of a cube it just grasped (BENCHMARKS.md). Never writes over its
+what makes a policy let go of a cube it just grasped (BENCHMARKS.md). New Lift recordings that
+end after the lift come straight from the recorder (`record --finish hold`); this cuts those
+already made. Never writes over its
 input (OUT_DIR must differ from the episode's directory); writes through a temporary file and a
 rename. Needs numpy (the robosuite venv has it).
 """
