@@ -18,7 +18,7 @@ use serde_json::{Value, json};
 use umr_app::commands::replay::{self, ReplayOptions};
 use umr_app::robot_server::{RobotServer, ServerConfig};
 use umr_core::geometry::Pose;
-use umr_core::robot::messages::{EePoint, EeTrajectoryMsg, Header, Stamp};
+use umr_core::robot::messages::{EePoint, EeTrajectoryMsg, Header, PoseStamped, Stamp};
 use umr_core::robot::topics;
 use umr_tests::rosbridge_client::Raw;
 
@@ -160,6 +160,94 @@ fn a_replay_stopped_by_the_link_ends_with_the_servers_reason() {
     assert_eq!(c.call(topics::ESTOP, json!({}))["values"]["success"], true);
     let err = replaying.join().unwrap().unwrap_err();
     assert!(err.contains("motion stopped: e-stop"), "{err}");
+}
+
+/// A scripted rosbridge server for one client: it reports `pose` on `/umr/ee_state`, grants
+/// `/umr/arm`, and answers the gripper part of a trajectory with what a server says when an
+/// e-stop lands between the two parts: the motion's stop, then the refusal, in one burst.
+fn server_estopping_between_the_parts(pose: Pose) -> (String, std::thread::JoinHandle<()>) {
+    use tungstenite::Message;
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let url = format!("ws://{}", listener.local_addr().unwrap());
+    let state = json!({"op": "publish", "topic": topics::EE_STATE, "msg": PoseStamped {
+        header: Header { stamp: Stamp { seconds: 0.0 }, frame_id: "base".into() },
+        pose,
+    }
+    .to_json()})
+    .to_string();
+    let thread = std::thread::spawn(move || {
+        let (stream, _) = listener.accept().unwrap();
+        stream
+            .set_read_timeout(Some(Duration::from_millis(10)))
+            .unwrap();
+        let mut ws = tungstenite::accept(stream).unwrap();
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while Instant::now() < deadline {
+            if ws.send(Message::text(state.clone())).is_err() {
+                return;
+            }
+            let op: Value = match ws.read() {
+                Ok(Message::Text(t)) => serde_json::from_str(t.as_str()).unwrap(),
+                Ok(_) => continue,
+                Err(tungstenite::Error::Io(e))
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                    ) =>
+                {
+                    continue;
+                }
+                Err(_) => return,
+            };
+            let replies = match (
+                op["op"].as_str(),
+                op["topic"].as_str(),
+                op["service"].as_str(),
+            ) {
+                (Some("call_service"), _, Some(service)) => vec![json!({
+                    "op": "service_response", "id": op["id"], "service": service,
+                    "values": {"success": true, "message": ""}, "result": true,
+                })],
+                (Some("publish"), Some(topics::GRIPPER_TRAJECTORY), _) => vec![
+                    json!({"op": "status", "level": "warning", "msg": "motion stopped: e-stop"}),
+                    json!({"op": "status", "level": "error", "msg":
+                        "refused /umr/gripper_trajectory: the e-stop is latched: nothing moves until /umr/clear_estop and /umr/arm"}),
+                ],
+                _ => Vec::new(),
+            };
+            for r in replies {
+                ws.write(Message::text(r.to_string())).unwrap();
+            }
+            ws.flush().unwrap();
+        }
+    });
+    (url, thread)
+}
+
+#[test]
+fn a_stop_and_a_refusal_in_one_burst_end_the_replay_with_the_stop() {
+    // Deterministic form of the race above: the e-stop lands after the end-effector part was
+    // admitted and before the gripper part, so the stop and the refusal arrive together.
+    let episode = umr_core::episode::npz::read_npz_file(&sample()).unwrap();
+    let (url, robot) = server_estopping_between_the_parts(episode.world_from_ee()[0]);
+    let options = ReplayOptions {
+        file: sample(),
+        url,
+        from: 0,
+        steps: Some(10),
+        time_scale: 4.0,
+        confirm: true,
+        token: None,
+        timeout: Duration::from_secs(5),
+        json: true,
+    };
+    let err = replay::run(&options, &AtomicBool::new(false)).unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("the robot link: motion stopped: e-stop"),
+        "{err}"
+    );
+    drop(robot);
 }
 
 #[test]

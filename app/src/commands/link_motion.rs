@@ -146,12 +146,12 @@ pub fn follow(
                 timeout.as_secs_f64()
             )));
         }
-        if let Some(e) = refusal(events) {
-            return Err(e);
-        }
         if stop.load(Ordering::Relaxed) {
             return Err(link_error("interrupted: the robot was told to stop"));
         }
+        // A stopped motion is named before a refusal in the same poll: an e-stop that lands
+        // between the end-effector and gripper parts stops the one and refuses the other, and
+        // the stop is the cause.
         if !l.commanding() {
             // The server says why in its status ("motion stopped: ...").
             let why = l
@@ -163,6 +163,9 @@ pub fn follow(
                     |(_, msg)| format!("the robot link: {msg}"),
                 );
             return Err(link_error(why));
+        }
+        if let Some(e) = refusal(events) {
+            return Err(e);
         }
         Ok(elapsed >= duration + Duration::from_millis(100))
     });
